@@ -1,0 +1,65 @@
+cmake_minimum_required(VERSION 3.16)
+project(nlharvest VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(NLH_BUILD_TESTS "Build the test suite" ON)
+option(NLH_BUILD_APPS "Build the command-line apps" ON)
+option(NLH_BUILD_BENCH "Build the benchmarks" ON)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(SUNDIALS 6.4 REQUIRED CONFIG COMPONENTS cvode)
+
+# ---- the header-only library ----
+add_library(nlharvest INTERFACE)
+add_library(nlharvest::nlharvest ALIAS nlharvest)
+target_include_directories(nlharvest INTERFACE
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:include>)
+target_link_libraries(nlharvest INTERFACE Eigen3::Eigen SUNDIALS::cvode)
+target_compile_features(nlharvest INTERFACE cxx_std_17)
+
+set(NLH_WARNINGS -Wall -Wextra -Wpedantic)
+
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+install(DIRECTORY include/nlharvest DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(TARGETS nlharvest EXPORT nlharvestTargets)
+install(EXPORT nlharvestTargets NAMESPACE nlharvest::
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/nlharvest)
+configure_package_config_file(cmake/nlharvestConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/nlharvestConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/nlharvest)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/nlharvestConfigVersion.cmake
+  COMPATIBILITY SameMajorVersion ARCH_INDEPENDENT)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/nlharvestConfig.cmake
+              ${CMAKE_CURRENT_BINARY_DIR}/nlharvestConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/nlharvest)
+
+# ---- app support (src/) and apps ----
+if(NLH_BUILD_APPS OR NLH_BUILD_TESTS OR NLH_BUILD_BENCH)
+  find_package(CLI11 CONFIG REQUIRED)
+  find_package(nlohmann_json 3 REQUIRED)
+  find_package(Boost 1.66 REQUIRED COMPONENTS iostreams system filesystem)
+  find_package(Threads REQUIRED)
+  add_library(nlh_app_support INTERFACE)
+  target_include_directories(nlh_app_support INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+  target_link_libraries(nlh_app_support INTERFACE nlharvest::nlharvest CLI11::CLI11
+    nlohmann_json::nlohmann_json Boost::iostreams Boost::system Boost::filesystem Threads::Threads)
+endif()
+
+if(NLH_BUILD_APPS)
+  add_subdirectory(apps)
+endif()
+if(NLH_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(NLH_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

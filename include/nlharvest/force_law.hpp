@@ -1,0 +1,261 @@
+// The force-law concept: the one extension point of nlharvest.
+//
+// A force law is a plain struct. Everything a solver needs is asked of the law
+// itself, so a new law is one header and every layer (time integration,
+// harmonic balance, identification, apps) picks it up:
+//
+//   struct MyLaw {
+//     static constexpr std::string_view name = "my_law";   // used in reports/CSV
+//     Power power = Power::lost;                           // harvested, lost or stored
+//     double c;                                            // parameters, SI units
+//     template <class Visit> void parameters(Visit&& v) { v("c", c, Bound::nonnegative); }
+//     // smooth laws:
+//     double force(double z, double v) const;
+//     double dforce_dz(double z, double v) const;
+//     double dforce_dv(double z, double v) const;
+//     // first-harmonic describing function for z = Z cos(th), v = -w Z sin(th):
+//     Describing describing(double Z, double w) const;
+//   };
+//
+// A set-valued law (Coulomb-like, sgn(v)) sets `static constexpr bool
+// set_valued = true` and gives, instead of force(z, v):
+//     double slip_force(double z, double v, int direction) const;  // sliding in +1/-1
+//     double dslip_dz(double z, double v, int direction) const;
+//     double dslip_dv(double z, double v, int direction) const;
+//     double stick_limit(int direction) const; // largest |force| it holds before slipping that way
+// Its tanh regularisation is derived from slip_force (see regularised_force).
+#pragma once
+
+#include <cmath>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <type_traits>
+#include <utility>
+
+namespace nlh {
+
+/// Where the power a law absorbs goes (Tables 1 and 2 of the paper).
+enum class Power { harvested, lost, stored };
+
+inline const char* to_string(Power p) {
+  switch (p) {
+    case Power::harvested: return "harvested";
+    case Power::lost: return "lost";
+    case Power::stored: return "stored";
+  }
+  return "?";
+}
+
+/// Sign constraint on a parameter: checked on construction, respected by fits.
+enum class Bound { any, nonnegative, positive };
+
+/// First-harmonic equivalent of a force law for z = Z cos(th), v = -w Z sin(th):
+/// f ~ offset + stiffness * z + damping * v  (the cos and sin Fourier coefficients).
+struct Describing {
+  double stiffness = 0.0;  // N/m
+  double damping = 0.0;    // N s/m
+  double offset = 0.0;     // N (mean force; even nonlinearities, asymmetric friction)
+};
+
+inline Describing operator+(Describing a, const Describing& b) {
+  a.stiffness += b.stiffness;
+  a.damping += b.damping;
+  a.offset += b.offset;
+  return a;
+}
+
+constexpr double pi = 3.14159265358979323846;
+
+/// Thrown for any invalid parameter; the message names it.
+struct InvalidParameter : std::invalid_argument {
+  using std::invalid_argument::invalid_argument;
+};
+
+inline double require_finite(const char* name, double value) {
+  if (!std::isfinite(value))
+    throw InvalidParameter(std::string("parameter '") + name + "' must be finite, got " +
+                           std::to_string(value));
+  return value;
+}
+inline double require_nonnegative(const char* name, double value) {
+  require_finite(name, value);
+  if (value < 0.0)
+    throw InvalidParameter(std::string("parameter '") + name + "' must be >= 0, got " +
+                           std::to_string(value));
+  return value;
+}
+inline double require_positive(const char* name, double value) {
+  require_finite(name, value);
+  if (!(value > 0.0))
+    throw InvalidParameter(std::string("parameter '") + name + "' must be > 0, got " +
+                           std::to_string(value));
+  return value;
+}
+
+// ---- concept detection (ensmallen-style: say in words what is missing) ----
+namespace detail {
+template <class, class = void> struct has_name : std::false_type {};
+template <class L> struct has_name<L, std::void_t<decltype(std::string_view(L::name))>> : std::true_type {};
+
+template <class, class = void> struct is_set_valued : std::false_type {};
+template <class L> struct is_set_valued<L, std::enable_if_t<L::set_valued>> : std::true_type {};
+
+template <class, class = void> struct has_force : std::false_type {};
+template <class L>
+struct has_force<L, std::void_t<decltype(std::declval<const L&>().force(0.0, 0.0)),
+                                decltype(std::declval<const L&>().dforce_dz(0.0, 0.0)),
+                                decltype(std::declval<const L&>().dforce_dv(0.0, 0.0))>>
+    : std::true_type {};
+
+template <class, class = void> struct has_slip : std::false_type {};
+template <class L>
+struct has_slip<L, std::void_t<decltype(std::declval<const L&>().slip_force(0.0, 0.0, 1)),
+                               decltype(std::declval<const L&>().dslip_dz(0.0, 0.0, 1)),
+                               decltype(std::declval<const L&>().dslip_dv(0.0, 0.0, 1)),
+                               decltype(std::declval<const L&>().stick_limit(1))>>
+    : std::true_type {};
+
+template <class, class = void> struct has_describing : std::false_type {};
+template <class L>
+struct has_describing<L, std::enable_if_t<std::is_same_v<
+                             decltype(std::declval<const L&>().describing(1.0, 1.0)), Describing>>>
+    : std::true_type {};
+
+template <class, class = void> struct has_power : std::false_type {};
+template <class L>
+struct has_power<L, std::enable_if_t<std::is_same_v<
+                        std::decay_t<decltype(std::declval<const L&>().power)>, Power>>>
+    : std::true_type {};
+
+struct ParameterProbe {
+  void operator()(const char*, double&, Bound) const {}
+};
+template <class, class = void> struct has_parameters : std::false_type {};
+template <class L>
+struct has_parameters<L, std::void_t<decltype(std::declval<L&>().parameters(ParameterProbe{}))>>
+    : std::true_type {};
+}  // namespace detail
+
+template <class L>
+inline constexpr bool is_set_valued_v = detail::is_set_valued<L>::value;
+
+/// Checks the force-law concept in one place; each message says what is missing.
+template <class L>
+constexpr bool check_force_law() {
+  static_assert(detail::has_name<L>::value,
+                "A force law needs `static constexpr std::string_view name` (used in reports and CSV).");
+  static_assert(detail::has_power<L>::value,
+                "A force law needs a member `Power power` saying whether its power is harvested, lost or stored.");
+  static_assert(detail::has_parameters<L>::value,
+                "A force law needs `template <class V> void parameters(V&& visit)` calling visit(name, value&, Bound) "
+                "for each parameter, so identification can vary it.");
+  static_assert(detail::has_describing<L>::value,
+                "A force law needs `Describing describing(double Z, double w) const`, its first-harmonic "
+                "equivalent, for harmonic balance.");
+  if constexpr (is_set_valued_v<L>) {
+    static_assert(detail::has_slip<L>::value,
+                  "A set-valued force law (set_valued = true) needs slip_force, dslip_dz, dslip_dv (z, v, "
+                  "direction) and stick_limit(direction) for exact stick-slip integration.");
+  } else {
+    static_assert(detail::has_force<L>::value,
+                  "A smooth force law needs force(z, v), dforce_dz(z, v) and dforce_dv(z, v); a Coulomb-like "
+                  "law sets `static constexpr bool set_valued = true` and gives slip_force instead.");
+  }
+  return true;
+}
+
+/// Throws InvalidParameter naming the first parameter of `law` that is not finite or breaks its bound.
+template <class L>
+void validate_parameters(L& law, const std::string& prefix = "") {
+  law.parameters([&](const char* name, double& value, Bound bound) {
+    const std::string full = prefix + name;
+    switch (bound) {
+      case Bound::any: require_finite(full.c_str(), value); break;
+      case Bound::nonnegative: require_nonnegative(full.c_str(), value); break;
+      case Bound::positive: require_positive(full.c_str(), value); break;
+    }
+  });
+}
+
+// ---- evaluation that is the same for every law ----
+
+/// Force of a set-valued law with sgn(v) replaced by tanh(v/eps); smooth laws are returned as is.
+template <class L>
+double regularised_force(const L& law, double z, double v, double eps) {
+  if constexpr (is_set_valued_v<L>) {
+    const double s = std::tanh(v / eps);
+    return 0.5 * (1.0 + s) * law.slip_force(z, v, +1) + 0.5 * (1.0 - s) * law.slip_force(z, v, -1);
+  } else {
+    (void)eps;
+    return law.force(z, v);
+  }
+}
+template <class L>
+double regularised_dforce_dz(const L& law, double z, double v, double eps) {
+  if constexpr (is_set_valued_v<L>) {
+    const double s = std::tanh(v / eps);
+    return 0.5 * (1.0 + s) * law.dslip_dz(z, v, +1) + 0.5 * (1.0 - s) * law.dslip_dz(z, v, -1);
+  } else {
+    (void)eps;
+    return law.dforce_dz(z, v);
+  }
+}
+template <class L>
+double regularised_dforce_dv(const L& law, double z, double v, double eps) {
+  if constexpr (is_set_valued_v<L>) {
+    const double s = std::tanh(v / eps);
+    const double ds = (1.0 - s * s) / eps;
+    return 0.5 * ds * (law.slip_force(z, v, +1) - law.slip_force(z, v, -1)) +
+           0.5 * (1.0 + s) * law.dslip_dv(z, v, +1) + 0.5 * (1.0 - s) * law.dslip_dv(z, v, -1);
+  } else {
+    (void)eps;
+    return law.dforce_dv(z, v);
+  }
+}
+
+/// Force with the exact (set-valued) sign: sgn(0) = 0 for symmetric laws. Used by
+/// inverse-dynamics fits and plots, not by the integrator, which resolves v = 0 by events.
+template <class L>
+double exact_force(const L& law, double z, double v) {
+  if constexpr (is_set_valued_v<L>) {
+    if (v > 0) return law.slip_force(z, v, +1);
+    if (v < 0) return law.slip_force(z, v, -1);
+    return 0.5 * (law.slip_force(z, 0.0, +1) + law.slip_force(z, 0.0, -1));
+  } else {
+    return law.force(z, v);
+  }
+}
+
+/// Average power a law absorbs over one cycle of z = Z cos(w t). Only the
+/// first-harmonic sin component does work over a cycle, so this follows exactly
+/// from the describing function: P = 1/2 c_eq w^2 Z^2 (Tables 1 and 2).
+template <class L>
+double harmonic_power(const L& law, double Z, double w) {
+  return 0.5 * law.describing(Z, w).damping * w * w * Z * Z;
+}
+
+/// Numerical first-harmonic projection of any law (Gauss-free midpoint rule on
+/// n points, spectrally accurate for smooth periodic integrands). Laws without
+/// a closed form can call it from their describing(); tests use it to check
+/// the closed forms.
+template <class L>
+Describing numerical_describing(const L& law, double Z, double w, int n = 4096) {
+  Describing d;
+  if (Z <= 0.0) return d;
+  double a0 = 0, a1 = 0, b1 = 0;
+  for (int i = 0; i < n; ++i) {
+    const double th = 2.0 * pi * (i + 0.5) / n;
+    const double z = Z * std::cos(th), v = -w * Z * std::sin(th);
+    const double f = exact_force(law, z, v);
+    a0 += f;
+    a1 += f * std::cos(th);
+    b1 += f * std::sin(th);
+  }
+  d.offset = a0 / n;
+  d.stiffness = 2.0 * a1 / n / Z;
+  d.damping = -2.0 * b1 / n / (w * Z);
+  return d;
+}
+
+}  // namespace nlh

@@ -1,0 +1,291 @@
+// Time integration of an Oscillator by CVODE, with exact stick-slip events.
+//
+// State: z, v and six running integrals, so powers and Fourier coefficients
+// are integrated to the same accuracy as the motion instead of by quadrature
+// of samples afterwards:
+//   E_harvested, E_lost, E_stored = int f_role v dt;  E_in = int drive v dt;
+//   I_cos, I_sin = int z cos(w t), z sin(w t) dt   (w = reference frequency).
+//
+// Set-valued laws (Coulomb, Stribeck) are integrated either regularised
+// (sgn -> tanh(v/eps), the paper's ode45 approach) or exactly: slip phases with
+// a fixed friction direction and a root at v = 0; at a root the mass sticks if
+// the net force is within the stick limits, otherwise it reverses; while stuck
+// z and v are held and roots watch for breakaway. Every switch restarts CVODE
+// (CVodeReInit), since the multistep history does not survive a discontinuity.
+#pragma once
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <functional>
+#include <vector>
+
+#include "cvode.hpp"
+#include "oscillator.hpp"
+
+namespace nlh {
+
+enum StateIndex { Z_ = 0, V_ = 1, E_HARVESTED = 2, E_LOST = 3, E_STORED = 4, E_IN = 5, I_COS = 6, I_SIN = 7 };
+constexpr int state_size = 8;
+using State = std::array<double, state_size>;
+
+struct IntegrationOptions {
+  FrictionTreatment friction = FrictionTreatment::exact_stick_slip();
+  double rtol = 1e-9;
+  double z_scale = 1e-3;     // m, typical displacement: absolute tolerance = rtol * z_scale
+  double v_scale = 1e-2;     // m/s
+  double e_scale = 1e-3;     // J, typical energy over the run
+  double max_step = 0.0;     // s, 0 = CVODE's choice
+  // While stuck the state is constant and CVODE's steps would grow without
+  // bound, stepping over a short breakaway window between two root checks; so
+  // stuck steps are capped (0 = a hundredth of the reference period, else 10 ms).
+  double stuck_max_step = 0.0;  // s
+  void validate() const {
+    require_positive("rtol", rtol);
+    require_positive("z_scale", z_scale);
+    require_positive("v_scale", v_scale);
+    require_positive("e_scale", e_scale);
+    require_nonnegative("max_step", max_step);
+    require_nonnegative("stuck_max_step", stuck_max_step);
+    if (friction.kind == FrictionTreatment::regularised) require_positive("eps", friction.eps);
+  }
+};
+
+/// Re-usable integrator of one oscillator: reset(), then advance_to() as often as needed.
+template <class Osc>
+class TimeIntegrator {
+ public:
+  /// Called at every velocity zero (an extremum of z) with (t, z).
+  std::function<void(double, double)> on_extremum;
+
+  TimeIntegrator(const Osc& osc, IntegrationOptions options = {})
+      : problem_{&osc, FrictionPhase::smooth, options.friction.eps, 0.0},
+        options_((options.validate(), options)),
+        cvode_(problem_, state_size, options_.rtol, tolerances(options_).data()) {
+    if (options_.max_step > 0) cvode_.set_max_step(options_.max_step);
+  }
+
+  /// Point to another oscillator of the same type (sweep re-use, no reallocation).
+  void set_oscillator(const Osc& osc) { problem_.osc = &osc; }
+  void set_reference_frequency(double w) { problem_.w_ref = w; }
+  void set_stuck_max_step(double h) { options_.stuck_max_step = h; }
+  void set_scales(double z_scale, double v_scale, double e_scale) {
+    options_.z_scale = z_scale; options_.v_scale = v_scale; options_.e_scale = e_scale;
+    options_.validate();
+    cvode_.set_tolerances(options_.rtol, tolerances(options_).data());
+  }
+  /// Watch velocity zeros also in smooth phases (to locate extrema exactly).
+  void track_extrema(bool on) { track_extrema_ = on; }
+
+  void reset(double t0, double z0, double v0) {
+    State y{};
+    y[Z_] = z0;
+    y[V_] = v0;
+    restart(t0, y, initial_phase(t0, z0, v0));
+    stuck_time_ = 0.0;
+  }
+  /// Continue from a full state (keeps the integrals), e.g. after changing the oscillator.
+  void reset(double t0, const State& y) { restart(t0, y, initial_phase(t0, y[Z_], y[V_])); }
+
+  /// Integrate to `t_out`, handling every event on the way; returns the state there.
+  const State& advance_to(double t_out) {
+    while (t_ < t_out) {
+      double t;
+      State y;
+      const bool root = cvode_.advance(t_out, t, y.data());
+      if (problem_.phase == FrictionPhase::stuck) stuck_time_ += t - t_;
+      t_ = t;
+      y_ = y;
+      if (!root) break;
+      handle_root();
+    }
+    return y_;
+  }
+
+  double time() const { return t_; }
+  const State& state() const { return y_; }
+  FrictionPhase phase() const { return problem_.phase; }
+  double stuck_time() const { return stuck_time_; }
+  long rhs_evaluations() const { return cvode_.rhs_evaluations(); }
+  long steps() const { return cvode_.steps(); }
+  long switches() const { return switches_; }
+
+ private:
+  struct Problem {
+    const Osc* osc;
+    FrictionPhase phase;
+    double eps;
+    double w_ref;
+
+    void rhs(double t, const double* y, double* yd) const {
+      const double z = y[Z_], v = y[V_];
+      const double c = std::cos(w_ref * t), s = std::sin(w_ref * t);
+      if (phase == FrictionPhase::stuck) {
+        for (int i = 0; i < state_size; ++i) yd[i] = 0.0;
+      } else {
+        const ForceSample f = osc->forces(z, v, phase, eps);
+        const double drive = osc->excitation.drive(t, z, v, osc->m);
+        yd[Z_] = v;
+        yd[V_] = (drive - f.total) / osc->M;
+        yd[E_HARVESTED] = f.role[0] * v;
+        yd[E_LOST] = f.role[1] * v;
+        yd[E_STORED] = f.role[2] * v;
+        yd[E_IN] = drive * v;
+      }
+      yd[I_COS] = z * c;
+      yd[I_SIN] = z * s;
+    }
+    void jacobian(double t, const double* y, double* J) const {
+      for (int i = 0; i < state_size * state_size; ++i) J[i] = 0.0;
+      auto at = [J](int row, int col) -> double& { return J[row + col * state_size]; };
+      const double z = y[Z_], v = y[V_];
+      at(I_COS, Z_) = std::cos(w_ref * t);
+      at(I_SIN, Z_) = std::sin(w_ref * t);
+      if (phase == FrictionPhase::stuck) return;
+      const ForceSample f = osc->forces(z, v, phase, eps);
+      const double drive = osc->excitation.drive(t, z, v, osc->m);
+      const double dd_z = osc->excitation.ddrive_dz(t, z, v, osc->m);
+      const double dd_v = osc->excitation.ddrive_dv(t, z, v, osc->m);
+      at(Z_, V_) = 1.0;
+      at(V_, Z_) = (dd_z - f.dz) / osc->M;
+      at(V_, V_) = (dd_v - f.dv) / osc->M;
+      for (int r = 0; r < 3; ++r) {
+        at(E_HARVESTED + r, Z_) = v * f.role_dz[r];
+        at(E_HARVESTED + r, V_) = f.role[r] + v * f.role_dv[r];
+      }
+      at(E_IN, Z_) = v * dd_z;
+      at(E_IN, V_) = drive + v * dd_v;
+    }
+    void roots(double t, const double* y, double* g) const {
+      if (phase == FrictionPhase::stuck) {
+        const double net = osc->force_at_rest(t, y[Z_]);
+        g[0] = net - osc->stick_limit(+1);
+        g[1] = net + osc->stick_limit(-1);
+      } else {
+        g[0] = y[V_];
+      }
+    }
+  };
+
+  static std::array<double, state_size> tolerances(const IntegrationOptions& o) {
+    std::array<double, state_size> a;
+    a[Z_] = o.rtol * o.z_scale;
+    a[V_] = o.rtol * o.v_scale;
+    for (int i = E_HARVESTED; i <= E_IN; ++i) a[i] = o.rtol * o.e_scale;
+    a[I_COS] = a[I_SIN] = o.rtol * o.z_scale * 1e-2;
+    return a;
+  }
+
+  FrictionPhase initial_phase(double t, double z, double v) const {
+    if (!Osc::has_friction) return FrictionPhase::smooth;
+    if (options_.friction.kind == FrictionTreatment::regularised) return FrictionPhase::smooth;
+    if (v > 0) return FrictionPhase::slip_positive;
+    if (v < 0) return FrictionPhase::slip_negative;
+    return phase_at_rest(t, z);
+  }
+  FrictionPhase phase_at_rest(double t, double z) const {
+    const double net = problem_.osc->force_at_rest(t, z);
+    if (net > problem_.osc->stick_limit(+1)) return FrictionPhase::slip_positive;
+    if (net < -problem_.osc->stick_limit(-1)) return FrictionPhase::slip_negative;
+    return FrictionPhase::stuck;
+  }
+
+  void restart(double t0, const State& y, FrictionPhase phase) {
+    problem_.phase = phase;
+    t_ = t0;
+    y_ = y;
+    if (phase == FrictionPhase::stuck) y_[V_] = 0.0;
+    cvode_.reinit(t0, y_.data());
+    if (phase == FrictionPhase::stuck) {
+      double h = options_.stuck_max_step;
+      if (h <= 0) h = problem_.w_ref > 0 ? 2 * pi / problem_.w_ref / 100 : 1e-2;
+      if (options_.max_step > 0) h = std::min(h, options_.max_step);
+      cvode_.set_max_step(h);
+      stuck_cap_ = true;
+    } else if (stuck_cap_) {
+      cvode_.set_max_step(options_.max_step);  // 0 restores CVODE's unbounded default
+      stuck_cap_ = false;
+    }
+    int directions[2] = {0, 0};
+    switch (phase) {
+      case FrictionPhase::smooth:
+        cvode_.set_roots(track_extrema_ ? 1 : 0, directions);
+        break;
+      case FrictionPhase::slip_positive:
+        directions[0] = -1;  // v falls through 0
+        cvode_.set_roots(1, directions);
+        break;
+      case FrictionPhase::slip_negative:
+        directions[0] = +1;
+        cvode_.set_roots(1, directions);
+        break;
+      case FrictionPhase::stuck:
+        directions[0] = +1;   // net force rises above the forward limit
+        directions[1] = -1;   // or falls below the backward one
+        cvode_.set_roots(2, directions);
+        break;
+    }
+  }
+
+  void handle_root() {
+    const FrictionPhase old = problem_.phase;
+    if (old == FrictionPhase::smooth) {  // an extremum; nothing switches
+      if (on_extremum) on_extremum(t_, y_[Z_]);
+      return;
+    }
+    ++switches_;
+    if (old == FrictionPhase::stuck) {
+      int info[2] = {0, 0};
+      cvode_.root_info(info);
+      const FrictionPhase next = info[0] != 0 ? FrictionPhase::slip_positive : FrictionPhase::slip_negative;
+      restart(t_, y_, next);
+      return;
+    }
+    if (on_extremum) on_extremum(t_, y_[Z_]);
+    y_[V_] = 0.0;
+    FrictionPhase next = phase_at_rest(t_, y_[Z_]);
+    if (next == old) next = FrictionPhase::stuck;  // grazing the limit in the old direction
+    restart(t_, y_, next);
+  }
+
+  Problem problem_;
+  IntegrationOptions options_;
+  Cvode<Problem> cvode_;
+  double t_ = 0.0;
+  State y_{};
+  double stuck_time_ = 0.0;
+  long switches_ = 0;
+  bool track_extrema_ = false;
+  bool stuck_cap_ = false;
+};
+
+/// A simulated response sampled at given times.
+struct Trajectory {
+  std::vector<double> t, z, v;
+  long rhs_evaluations = 0;
+};
+
+/// Simulates `osc` from (z0, v0) at times[0] and samples z, v at every time (Odeint's integrate_times).
+template <class Osc>
+Trajectory simulate(const Osc& osc, const std::vector<double>& times, double z0, double v0,
+                    IntegrationOptions options = {}) {
+  Trajectory out;
+  if (times.empty()) return out;
+  if (options.stuck_max_step <= 0 && times.size() > 1)
+    options.stuck_max_step = (times.back() - times.front()) / double(times.size() - 1);
+  TimeIntegrator<Osc> integrator(osc, options);
+  integrator.reset(times.front(), z0, v0);
+  out.t = times;
+  out.z.reserve(times.size());
+  out.v.reserve(times.size());
+  for (double t : times) {
+    const State& y = integrator.advance_to(t);
+    if (!std::isfinite(y[Z_]) || !std::isfinite(y[V_]))
+      throw IntegrationError(0, t, "simulation diverged (non-finite state) at t = " + std::to_string(t) + " s");
+    out.z.push_back(y[Z_]);
+    out.v.push_back(y[V_]);
+  }
+  out.rhs_evaluations = integrator.rhs_evaluations();
+  return out;
+}
+
+}  // namespace nlh

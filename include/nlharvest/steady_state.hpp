@@ -1,0 +1,206 @@
+// Periodic steady state of a harmonically base-excited oscillator by time integration.
+//
+// Settling is detected period by period: the response is settled when, between
+// two consecutive periods, the state at the period boundary changes by less
+// than `settle_tol` times the amplitude (z, and v / w) and the half peak-to-peak
+// amplitude changes by less than `settle_tol` relative. The start is the
+// first-harmonic HB solution (not rest), and when plain settling is slow a
+// Newton shooting step on the period map (finite-difference monodromy) jumps to
+// the periodic orbit; the reported result always comes from a plain period that
+// met the tolerance, so shooting only saves time.
+#pragma once
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <string>
+
+#include "harmonic_balance/first_harmonic.hpp"
+#include "integrate.hpp"
+
+namespace nlh {
+
+struct SteadyStateOptions {
+  IntegrationOptions integration{};
+  double settle_tol = 1e-8;
+  int max_periods = 20000;
+  int average_periods = 1;     // average powers and amplitude over this many settled periods
+  int shooting_after = 6;      // plain periods before trying a shooting step (0 = never)
+  void validate() const {
+    integration.validate();
+    require_positive("settle_tol", settle_tol);
+    if (max_periods < 2) throw InvalidParameter("parameter 'max_periods' must be >= 2");
+    if (average_periods < 1) throw InvalidParameter("parameter 'average_periods' must be >= 1");
+    if (shooting_after < 0) throw InvalidParameter("parameter 'shooting_after' must be >= 0");
+  }
+};
+
+struct SteadyState {
+  double Z = 0.0;               // m, half peak-to-peak relative displacement
+  double z_mean = 0.0;          // m, mean of (max + min)/2
+  double Z1 = 0.0;              // m, first-harmonic amplitude
+  double phase1 = 0.0;          // rad, lag of the first harmonic behind the drive
+  double stick_fraction = 0.0;  // of the period spent stuck (exact stick-slip)
+  double P_harvest = 0.0;       // W, average power of the harvested laws
+  double P_loss = 0.0;          // W, average power of the lost laws
+  double P_in = 0.0;            // W, average power put in by the base
+  double energy_imbalance = 0;  // |P_in - P_harvest - P_loss| / P_in
+  int periods = 0;              // periods integrated (including shooting trials)
+  long rhs_evaluations = 0;
+  bool moving() const { return Z > 0.0; }
+};
+
+struct SteadyStateError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+template <class Osc>
+class SteadyStateSolver {
+  static_assert(std::is_same_v<typename Osc::excitation_type, HarmonicBase>,
+                "steady_state needs a harmonic excitation (HarmonicBase): a periodic steady state is defined by "
+                "its period. Use simulate() for sampled excitations.");
+
+ public:
+  explicit SteadyStateSolver(const Osc& osc, SteadyStateOptions options = {})
+      : options_((options.validate(), options)), integrator_(osc, options.integration) {
+    integrator_.track_extrema(true);
+    integrator_.on_extremum = [this](double, double z) { note(z); };
+  }
+
+  /// Steady state of `osc` (any oscillator of this type; the integrator is re-used).
+  SteadyState solve(const Osc& osc) {
+    osc_ = &osc;
+    integrator_.set_oscillator(osc);
+    const HarmonicBase& e = osc.excitation;
+    const double w = e.w, T = e.period();
+    integrator_.set_reference_frequency(w);
+
+    // Start on the first-harmonic HB orbit; scales for the absolute tolerances.
+    const FirstHarmonic fh = solve_first_harmonic(osc);
+    const double F0 = osc.m * w * w * e.Y;
+    const double scale = std::max({fh.Z, e.Y * osc.m / osc.M * 1e-3, 1e-12});
+    integrator_.set_scales(scale, scale * w, std::max(F0 * scale, 1e-300));
+    double z0 = 0.0, v0 = 0.0;
+    if (fh.moving) {
+      const double lag = e.phi + fh.phase;  // z = Z sin(w t - lag)
+      z0 = fh.Z * std::sin(-lag);
+      v0 = fh.Z * w * std::cos(-lag);
+    }
+
+    SteadyState out;
+    double t0 = 0.0;
+    integrator_.reset(t0, z0, v0);
+    double previous_Z = -1.0;
+    int plain = 0, shots = 0;
+    double stuck_before = 0.0;
+    for (int n = 0; n < options_.max_periods; ++n) {
+      const State start = integrator_.state();
+      stuck_before = integrator_.stuck_time();
+      begin_period(start[Z_]);
+      const State& end = integrator_.advance_to(t0 + T);
+      note(end[Z_]);
+      ++out.periods;
+      ++plain;
+      const double Z = 0.5 * (z_max_ - z_min_);
+      const double ref = std::max(Z, scale * 1e-6);
+      const bool settled = std::abs(end[Z_] - start[Z_]) <= options_.settle_tol * ref &&
+                           std::abs(end[V_] - start[V_]) <= options_.settle_tol * ref * w &&
+                           previous_Z >= 0 && std::abs(Z - previous_Z) <= options_.settle_tol * ref;
+      previous_Z = Z;
+      t0 += T;
+      if (settled) return finish(out, start, end, t0, T, stuck_before, e.phi);
+      if (options_.shooting_after > 0 && plain >= options_.shooting_after && shots < 8) {
+        // Newton step on the period map x -> P(x), started at the current boundary t0.
+        ++shots;
+        plain = 0;
+        const State x = integrator_.state();
+        const double base[2] = {x[Z_], x[V_]};
+        double Px[2], J[2][2];
+        period_map(t0, T, base, Px);
+        out.periods += 3;
+        for (int j = 0; j < 2; ++j) {
+          double xp[2] = {base[0], base[1]};
+          const double h = 1e-6 * (j == 0 ? ref : ref * w);
+          xp[j] += h;
+          double Pp[2];
+          period_map(t0, T, xp, Pp);
+          J[0][j] = (Pp[0] - Px[0]) / h - (j == 0);
+          J[1][j] = (Pp[1] - Px[1]) / h - (j == 1);
+        }
+        const double F[2] = {Px[0] - base[0], Px[1] - base[1]};
+        const double det = J[0][0] * J[1][1] - J[0][1] * J[1][0];
+        double zn = base[0], vn = base[1];
+        if (std::isfinite(det) && std::abs(det) > 1e-14) {
+          zn -= (J[1][1] * F[0] - J[0][1] * F[1]) / det;
+          vn -= (-J[1][0] * F[0] + J[0][0] * F[1]) / det;
+        }
+        if (!std::isfinite(zn) || !std::isfinite(vn) || std::abs(zn) > 100 * ref + std::abs(base[0])) {
+          zn = Px[0];  // reject a wild step: keep the plain iterate
+          vn = Px[1];
+        }
+        integrator_.reset(t0, zn, vn);
+        previous_Z = -1.0;
+      }
+    }
+    throw SteadyStateError("no periodic steady state after " + std::to_string(options_.max_periods) +
+                           " periods at omega = " + std::to_string(w) + " rad/s, Y = " + std::to_string(e.Y) +
+                           " m: the response may be sub-harmonic, quasi-periodic or chaotic, or very lightly "
+                           "damped; raise max_periods or loosen settle_tol");
+  }
+
+ private:
+  void begin_period(double z) { z_min_ = z_max_ = z; }
+  void note(double z) { z_min_ = std::min(z_min_, z); z_max_ = std::max(z_max_, z); }
+
+  void period_map(double t0, double T, const double x[2], double Px[2]) {
+    integrator_.reset(t0, x[0], x[1]);
+    const State& y = integrator_.advance_to(t0 + T);
+    Px[0] = y[Z_];
+    Px[1] = y[V_];
+  }
+
+  SteadyState finish(SteadyState out, const State& start, const State& end, double t0, double T,
+                     double stuck_before, double phi) {
+    // One settled period is in hand; average over more if asked.
+    State s = start, e = end;
+    double zmin = z_min_, zmax = z_max_;
+    double stuck0 = stuck_before;
+    const int K = options_.average_periods;
+    for (int k = 1; k < K; ++k) {
+      begin_period(integrator_.state()[Z_]);
+      e = integrator_.advance_to(t0 + k * T);
+      note(e[Z_]);
+      zmin = std::min(zmin, z_min_);
+      zmax = std::max(zmax, z_max_);
+      ++out.periods;
+    }
+    const double span = K * T;
+    out.Z = 0.5 * (zmax - zmin);
+    out.z_mean = 0.5 * (zmax + zmin);
+    const double a1 = 2.0 / span * (e[I_COS] - s[I_COS]);
+    const double b1 = 2.0 / span * (e[I_SIN] - s[I_SIN]);
+    out.Z1 = std::hypot(a1, b1);
+    out.phase1 = std::remainder(std::atan2(-a1, b1) - phi, 2.0 * pi);
+    out.stick_fraction = (integrator_.stuck_time() - stuck0) / span;
+    out.P_harvest = (e[E_HARVESTED] - s[E_HARVESTED]) / span;
+    out.P_loss = (e[E_LOST] - s[E_LOST]) / span;
+    out.P_in = (e[E_IN] - s[E_IN]) / span;
+    out.energy_imbalance = out.P_in > 0 ? std::abs(out.P_in - out.P_harvest - out.P_loss) / out.P_in : 0.0;
+    out.rhs_evaluations = integrator_.rhs_evaluations();
+    if (out.Z < 1e-14 * std::max(1.0, std::abs(out.z_mean))) out.Z = 0.0;  // held stuck the whole period
+    return out;
+  }
+
+  SteadyStateOptions options_;
+  TimeIntegrator<Osc> integrator_;
+  const Osc* osc_ = nullptr;
+  double z_min_ = 0.0, z_max_ = 0.0;
+};
+
+/// Steady state of one oscillator (Odeint-style free function).
+template <class Osc>
+SteadyState steady_state(const Osc& osc, SteadyStateOptions options = {}) {
+  SteadyStateSolver<Osc> solver(osc, options);
+  return solver.solve(osc);
+}
+
+}  // namespace nlh

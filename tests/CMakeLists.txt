@@ -1,0 +1,14 @@
+find_package(Catch2 2 REQUIRED)
+include(Catch)
+
+# Every tests/test_*.cpp is one test program; its TEST_CASEs are registered with ctest.
+file(GLOB NLH_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+foreach(source ${NLH_TEST_SOURCES})
+  get_filename_component(name ${source} NAME_WE)
+  add_executable(${name} ${source})
+  target_link_libraries(${name} PRIVATE nlh_app_support Catch2::Catch2WithMain)
+  target_compile_options(${name} PRIVATE ${NLH_WARNINGS})
+  target_compile_definitions(${name} PRIVATE NLH_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                             NLH_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  catch_discover_tests(${name} PROPERTIES ENVIRONMENT "NLH_BIN=${PROJECT_BINARY_DIR}/apps")
+endforeach()
