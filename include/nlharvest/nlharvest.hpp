@@ -17,3 +17,4 @@
 #include "integrate.hpp"
 #include "steady_state.hpp"
 #include "harmonic_balance/first_harmonic.hpp"
+#include "table.hpp"
