@@ -18,3 +18,5 @@
 #include "steady_state.hpp"
 #include "harmonic_balance/first_harmonic.hpp"
 #include "table.hpp"
+#include "identify/record.hpp"
+#include "identify/virtual_rig.hpp"

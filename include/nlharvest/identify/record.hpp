@@ -1,0 +1,153 @@
+// Measured records: one CSV file per test run (a stepped-sine point, a
+// trajectory). Columns by name: `t` [s], `z` [m], and the excitation: `a_base`
+// [m/s^2] or `y` [m] (base-driven; a_base preferred when both) or `force` [N]
+// (force-driven). Optional `z_ref` [m] (closed-loop drives). Extra columns are
+// ignored. '# key: value' metadata: sample_rate_hz, mass_kg,
+// nominal_frequency_hz, nominal_amplitude_m.
+#pragma once
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <limits>
+#include <map>
+#include <ostream>
+#include <string>
+#include <vector>
+
+#include "../excitation.hpp"
+#include "../table.hpp"
+
+namespace nlh {
+
+enum class Drive { base_acceleration, force };
+
+struct Record {
+  std::string name, path;              // name = file stem
+  std::vector<double> t, z;            // s, m
+  Drive drive = Drive::base_acceleration;
+  std::vector<double> excitation;      // base acceleration [m/s^2] or force [N]
+  std::vector<double> y;               // base displacement if given, else empty
+  std::vector<double> z_ref;           // reference position (closed-loop drives), else empty
+  std::map<std::string, std::string> metadata;
+  double sample_rate_hz = 0.0;
+  double mass_kg = std::numeric_limits<double>::quiet_NaN();
+  double nominal_frequency_hz = std::numeric_limits<double>::quiet_NaN();
+  double nominal_amplitude_m = std::numeric_limits<double>::quiet_NaN();
+  std::size_t size() const { return t.size(); }
+};
+
+/// Relative spread of the sampling interval tolerated before a record is called irregular.
+constexpr double sampling_tolerance = 0.1;
+
+inline Record record_from_table(const Table& table) {
+  Record r;
+  r.path = table.file;
+  r.name = std::filesystem::path(table.file).stem().string();
+  r.metadata = table.metadata;
+  for (const char* required : {"t", "z"})
+    if (!table.has(required))
+      throw input_error(table.file, 0, 0, std::string("missing required column '") + required + "'");
+  r.t = table.column("t");
+  r.z = table.column("z");
+  const std::size_t n = r.t.size();
+  if (n < 3)
+    throw input_error(table.file, table.lines.back(), 0,
+                      "only " + std::to_string(n) + " sample(s); a record needs at least 3");
+  const std::size_t t_col = std::size_t(table.index("t")) + 1;
+  std::vector<double> dt(n - 1);
+  for (std::size_t i = 1; i < n; ++i) {
+    dt[i - 1] = r.t[i] - r.t[i - 1];
+    if (!(dt[i - 1] > 0))
+      throw input_error(table.file, table.lines[i], t_col, "time does not increase (t = " + std::to_string(r.t[i]) +
+                                                               " after " + std::to_string(r.t[i - 1]) + ")");
+  }
+  std::vector<double> sorted = dt;
+  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+  const double median = sorted[sorted.size() / 2];
+  for (std::size_t i = 0; i < dt.size(); ++i)
+    if (std::abs(dt[i] - median) > sampling_tolerance * median)
+      throw input_error(table.file, table.lines[i + 1], t_col,
+                        "irregular sampling: step " + std::to_string(dt[i]) + " s against a typical " +
+                            std::to_string(median) + " s (resample to a uniform grid first)");
+  const double measured_rate = double(n - 1) / (r.t.back() - r.t.front());
+  r.sample_rate_hz = table.metadata_number("sample_rate_hz", measured_rate);
+  if (!(r.sample_rate_hz > 0) || std::abs(r.sample_rate_hz - measured_rate) > 0.02 * measured_rate)
+    throw input_error(table.file, 0, 0,
+                      "metadata sample_rate_hz = " + std::to_string(r.sample_rate_hz) +
+                          " disagrees with the time column (" + std::to_string(measured_rate) + " Hz)");
+  r.mass_kg = table.metadata_number("mass_kg", r.mass_kg);
+  if (std::isfinite(r.mass_kg) && !(r.mass_kg > 0))
+    throw input_error(table.file, 0, 0, "metadata mass_kg must be > 0");
+  r.nominal_frequency_hz = table.metadata_number("nominal_frequency_hz", r.nominal_frequency_hz);
+  r.nominal_amplitude_m = table.metadata_number("nominal_amplitude_m", r.nominal_amplitude_m);
+  if (table.has("y")) r.y = table.column("y");
+  if (table.has("a_base")) {
+    r.drive = Drive::base_acceleration;
+    r.excitation = table.column("a_base");
+  } else if (table.has("y")) {
+    r.drive = Drive::base_acceleration;
+    r.excitation = second_derivative(r.t, r.y);
+  } else if (table.has("force")) {
+    r.drive = Drive::force;
+    r.excitation = table.column("force");
+  } else {
+    throw input_error(table.file, 0, 0, "no excitation column (expected 'a_base', 'y' or 'force')");
+  }
+  if (table.has("z_ref")) r.z_ref = table.column("z_ref");
+  return r;
+}
+
+inline Record read_record(const std::string& path) { return record_from_table(read_table(path)); }
+
+/// Files and/or folders (every *.csv inside, sorted by name). All records must
+/// come from one rig: same drive kind and sampling rate.
+inline std::vector<Record> read_records(const std::vector<std::string>& paths) {
+  std::vector<std::string> files;
+  for (const std::string& p : paths) {
+    std::error_code ec;
+    if (std::filesystem::is_directory(p, ec)) {
+      std::vector<std::string> inside;
+      for (const auto& entry : std::filesystem::directory_iterator(p))
+        if (entry.is_regular_file() && entry.path().extension() == ".csv") inside.push_back(entry.path().string());
+      if (inside.empty()) throw input_error(p, 0, 0, "folder holds no records (*.csv)");
+      std::sort(inside.begin(), inside.end());
+      files.insert(files.end(), inside.begin(), inside.end());
+    } else if (std::filesystem::exists(p, ec)) {
+      files.push_back(p);
+    } else {
+      throw input_error(p, 0, 0, "no such file or folder");
+    }
+  }
+  if (files.empty()) throw InputError("no records given");
+  std::vector<Record> records;
+  for (const std::string& f : files) {
+    records.push_back(read_record(f));
+    const Record& first = records.front();
+    const Record& r = records.back();
+    if (r.drive != first.drive)
+      throw input_error(f, 0, 0, "is " + std::string(r.drive == Drive::force ? "force" : "base") +
+                                     "-driven but " + first.path + " is not; a data set comes from one rig");
+    if (std::abs(r.sample_rate_hz - first.sample_rate_hz) > 1e-3 * first.sample_rate_hz)
+      throw input_error(f, 0, 0, "sampled at " + std::to_string(r.sample_rate_hz) + " Hz but " + first.path +
+                                     " at " + std::to_string(first.sample_rate_hz) + " Hz");
+  }
+  return records;
+}
+
+/// Writes a record in the format read_record reads.
+inline void write_record(std::ostream& out, const Record& r) {
+  for (const auto& [key, value] : r.metadata) out << "# " << key << ": " << value << "\n";
+  const bool base = r.drive == Drive::base_acceleration;
+  const bool with_y = base && r.y.size() == r.t.size();
+  const bool with_ref = r.z_ref.size() == r.t.size();
+  out << "t,z," << (base ? "a_base" : "force") << (with_y ? ",y" : "") << (with_ref ? ",z_ref" : "") << "\n";
+  char buf[160];
+  for (std::size_t i = 0; i < r.t.size(); ++i) {
+    int len = std::snprintf(buf, sizeof buf, "%.9g,%.9g,%.9g", r.t[i], r.z[i], r.excitation[i]);
+    if (with_y) len += std::snprintf(buf + len, sizeof buf - std::size_t(len), ",%.9g", r.y[i]);
+    if (with_ref) std::snprintf(buf + len, sizeof buf - std::size_t(len), ",%.9g", r.z_ref[i]);
+    out << buf << "\n";
+  }
+}
+
+}  // namespace nlh
