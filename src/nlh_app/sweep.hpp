@@ -1,0 +1,353 @@
+// Sweeps of periodic steady states for nlh-sweep, nlh-level and nlh-paper:
+// a model built from the common flags, one method per sweep (first-harmonic HB,
+// or time integration with exact or tanh-regularised friction), points run in
+// parallel with results in input order, CSV out.
+//
+// The flags pick the composition at run time while the library's Oscillator is
+// typed at compile time, so every sweep uses ONE oscillator type that covers all
+// flags: damping c1 z' + c3 z'^3 + fs sgn(z'), stiffness k z + k3 z^3, zero
+// coefficients allowed. A zero term changes nothing: its force, describing
+// function and power are exactly zero.
+#pragma once
+#include <CLI/CLI.hpp>
+
+#include <cmath>
+#include <iostream>
+#include <limits>
+#include <memory>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <nlharvest/nlharvest.hpp>
+
+#include "atomic_file.hpp"
+#include "cli.hpp"
+#include "csv.hpp"
+#include "errors.hpp"
+#include "parallel.hpp"
+
+namespace nlh::app {
+
+using SweepDamping = Forces<LinearViscous, CubicViscous, CoulombFriction>;
+using SweepStiffness = Forces<LinearSpring, CubicSpring>;
+using SweepOscillator = Oscillator<SweepDamping, SweepStiffness>;
+
+/// The model flags shared by nlh-sweep and nlh-level (SI units).
+struct ModelFlags {
+  double mass = std::numeric_limits<double>::quiet_NaN();            // kg, required
+  double effective_mass = std::numeric_limits<double>::quiet_NaN();  // kg, default: mass
+  double stiffness = std::numeric_limits<double>::quiet_NaN();       // N/m, required
+  double c1 = 0.0, c3 = 0.0, k3 = 0.0, fs = 0.0;
+  std::string c1_role = "auto";  // harvested | lost | auto (harvested unless c3 > 0)
+};
+
+inline void add_model_flags(CLI::App& app, ModelFlags& f) {
+  app.add_option("--mass", f.mass, "mass m the base accelerates [kg]")->required();
+  app.add_option("--effective-mass", f.effective_mass, "moving mass M [kg] (default: --mass)");
+  app.add_option("--stiffness", f.stiffness, "linear stiffness k [N/m]")->required();
+  app.add_option("--c1", f.c1, "linear viscous damping c1 [N s/m]")->capture_default_str();
+  app.add_option("--c3", f.c3, "cubic viscous damping c3 [N s^3/m^3] (harvested)")->capture_default_str();
+  app.add_option("--k3", f.k3, "cubic stiffness k3 [N/m^3] (Duffing; < 0 softening)")->capture_default_str();
+  app.add_option("--fs", f.fs, "Coulomb friction force fs [N] (lost)")->capture_default_str();
+  app.add_option("--c1-role", f.c1_role,
+                 "power role of the c1 term: harvested, lost, or auto = harvested if c3 == 0 else lost "
+                 "(the paper's polynomial convention)")
+      ->capture_default_str();
+}
+
+namespace detail {
+inline std::string num(double v) {
+  std::ostringstream o;
+  o << v;
+  return o.str();
+}
+inline double flag_finite(const char* flag, double v) {
+  if (!std::isfinite(v)) throw InputError(std::string(flag) + ": must be a finite number, got " + num(v));
+  return v;
+}
+inline double flag_positive(const char* flag, double v) {
+  flag_finite(flag, v);
+  if (!(v > 0)) throw InputError(std::string(flag) + ": must be > 0, got " + num(v));
+  return v;
+}
+inline double flag_nonnegative(const char* flag, double v) {
+  flag_finite(flag, v);
+  if (v < 0) throw InputError(std::string(flag) + ": must be >= 0, got " + num(v));
+  return v;
+}
+}  // namespace detail
+
+/// Checks the flags (errors name the flag) and builds the oscillator at (Y, w) = (0, wn).
+inline SweepOscillator make_oscillator(const ModelFlags& f) {
+  using namespace detail;
+  flag_positive("--mass", f.mass);
+  if (!std::isnan(f.effective_mass)) flag_positive("--effective-mass", f.effective_mass);
+  flag_positive("--stiffness", f.stiffness);
+  flag_nonnegative("--c1", f.c1);
+  flag_nonnegative("--c3", f.c3);
+  flag_finite("--k3", f.k3);
+  flag_nonnegative("--fs", f.fs);
+  Power c1_power;
+  if (f.c1_role == "harvested") c1_power = Power::harvested;
+  else if (f.c1_role == "lost") c1_power = Power::lost;
+  else if (f.c1_role == "auto") c1_power = f.c3 > 0 ? Power::lost : Power::harvested;
+  else throw InputError("--c1-role: expected harvested, lost or auto, got '" + f.c1_role + "'");
+  const double M = std::isnan(f.effective_mass) ? f.mass : f.effective_mass;
+  return SweepOscillator(f.mass,
+                         SweepDamping(LinearViscous{f.c1, c1_power}, CubicViscous{f.c3, Power::harvested},
+                                      CoulombFriction{f.fs}),
+                         SweepStiffness(LinearSpring{f.stiffness}, CubicSpring{f.k3}),
+                         HarmonicBase{0.0, std::sqrt(f.stiffness / M), 0.0}, M);
+}
+
+/// Natural frequency sqrt(k / M) [rad/s] of the linear part: Omega = w / wn.
+inline double natural_frequency(const SweepOscillator& osc) {
+  return std::sqrt(std::get<LinearSpring>(osc.stiffness.laws).k / osc.M);
+}
+
+/// How a steady state is computed.
+struct Method {
+  enum Kind { first_harmonic, time_integration } kind = first_harmonic;
+  FrictionTreatment friction = FrictionTreatment::exact_stick_slip();  // time integration only
+  std::string text = "hb";
+};
+
+/// "hb" | "time:exact" | "time:tanh=<eps>".
+inline Method parse_method(const std::string& flag, const std::string& text) {
+  Method m;
+  m.text = text;
+  if (text == "hb") return m;
+  m.kind = Method::time_integration;
+  if (text == "time:exact") return m;
+  const std::string tanh = "time:tanh=";
+  if (text.compare(0, tanh.size(), tanh) == 0) {
+    const std::string s = text.substr(tanh.size());
+    char* end = nullptr;
+    const double eps = std::strtod(s.c_str(), &end);
+    if (s.empty() || end != s.c_str() + s.size() || !std::isfinite(eps) || !(eps > 0))
+      throw InputError(flag + ": tanh velocity scale must be a positive number, got '" + s + "'");
+    m.friction = FrictionTreatment::tanh(eps);
+    return m;
+  }
+  throw InputError(flag + ": unknown method '" + text + "' (expected hb, time:exact or time:tanh=<eps>)");
+}
+
+/// Time-integration accuracy of sweeps.
+struct SweepAccuracy {
+  double rtol = 1e-9;        // CVODE relative tolerance
+  double settle_tol = 1e-8;  // steady-state settling tolerance (relative to the amplitude)
+};
+
+/// One steady state of a sweep.
+struct SweepPoint {
+  double Omega = 0, w = 0, Y = 0;
+  double Z = 0;               // m, half peak-to-peak (HB: the harmonic amplitude)
+  double Z1 = 0;              // m, first-harmonic amplitude
+  double P_harvest = 0, P_loss = 0;  // W
+  double stick_fraction = 0;  // of the period spent stuck (HB: 0 when moving, 1 when not)
+  int moving = 0;             // 1 if the mass moves
+  int stable = -1;            // 1 stable, 0 unstable, -1 not determined (first-harmonic HB)
+  int periods = 0;            // periods integrated (time integration)
+};
+
+/// Oscillator `base` driven at (w, Y).
+inline SweepOscillator at(const SweepOscillator& base, double w, double Y) {
+  SweepOscillator osc = base;
+  osc.excitation = HarmonicBase{Y, w, 0.0};
+  osc.excitation.validate();
+  return osc;
+}
+
+inline SweepPoint first_harmonic_point(const SweepOscillator& osc) {
+  SweepPoint p;
+  p.w = osc.excitation.w;
+  p.Y = osc.excitation.Y;
+  const FirstHarmonic fh = solve_first_harmonic(osc);
+  p.moving = fh.moving;
+  p.Z = p.Z1 = fh.moving ? fh.Z : 0.0;
+  const HarmonicPower hp = harmonic_power_split(osc.damping, p.Z, p.w);
+  p.P_harvest = hp.harvested;
+  p.P_loss = hp.lost;
+  p.stick_fraction = fh.moving ? 0.0 : 1.0;
+  return p;
+}
+
+/// Per-thread state of a time-integration sweep: one re-used steady-state solver.
+class TimeSweepWorker {
+ public:
+  TimeSweepWorker(const SweepOscillator& base, const Method& method, const SweepAccuracy& acc)
+      : solver_(base, options(base, method, acc)) {}
+  SweepPoint solve(const SweepOscillator& osc) {
+    const SteadyState s = solver_.solve(osc);
+    SweepPoint p;
+    p.w = osc.excitation.w;
+    p.Y = osc.excitation.Y;
+    p.Z = s.Z;
+    p.Z1 = s.Z1;
+    p.P_harvest = s.P_harvest;
+    p.P_loss = s.P_loss;
+    p.stick_fraction = s.stick_fraction;
+    p.moving = s.moving();
+    p.stable = 1;  // a settled time response is an attractor
+    p.periods = s.periods;
+    return p;
+  }
+
+ private:
+  static SteadyStateOptions options(const SweepOscillator& base, const Method& method, const SweepAccuracy& acc) {
+    SteadyStateOptions o;
+    o.integration.rtol = acc.rtol;
+    o.settle_tol = acc.settle_tol;
+    o.integration.friction = method.friction;
+    // With fs = 0 the friction law is present in the type but exerts no force. Its
+    // tanh form is then exactly zero, so integrating it "regularised" is exact and
+    // avoids a stick-slip event at every velocity zero.
+    if (std::get<CoulombFriction>(base.damping.laws).fs == 0.0) o.integration.friction = FrictionTreatment::tanh(1.0);
+    return o;
+  }
+  SteadyStateSolver<SweepOscillator> solver_;
+};
+
+/// Steady states at the (w, Y) pairs, in order, computed on `threads` threads.
+/// Results do not depend on the thread count: every point is solved from scratch.
+inline std::vector<SweepPoint> run_sweep(const SweepOscillator& base, const std::vector<std::pair<double, double>>& wY,
+                                         const Method& method, unsigned threads, const SweepAccuracy& acc = {},
+                                         const char* label = "sweep") {
+  const double wn = natural_frequency(base);
+  std::vector<SweepPoint> out;
+  if (method.kind == Method::first_harmonic) {
+    out = parallel_map<SweepPoint>(
+        wY.size(), threads, [] { return 0; },
+        [&](int, std::size_t i) { return first_harmonic_point(at(base, wY[i].first, wY[i].second)); }, label);
+  } else {
+    out = parallel_map<SweepPoint>(
+        wY.size(), threads, [&] { return std::make_unique<TimeSweepWorker>(base, method, acc); },
+        [&](std::unique_ptr<TimeSweepWorker>& worker, std::size_t i) {
+          return worker->solve(at(base, wY[i].first, wY[i].second));
+        },
+        label);
+  }
+  for (SweepPoint& p : out) p.Omega = p.w / wn;
+  return out;
+}
+
+inline const std::vector<std::string>& sweep_columns() {
+  static const std::vector<std::string> c = {"Omega",     "omega_rad_s", "Y_m",  "Z_m",           "Z_over_Y",
+                                             "P_harvest_W", "P_loss_W",  "Z1_m", "stick_fraction", "moving",
+                                             "stable",      "periods"};
+  return c;
+}
+inline std::vector<double> sweep_row(const SweepPoint& p) {
+  return {p.Omega, p.w, p.Y, p.Z, p.Y > 0 ? p.Z / p.Y : 0.0, p.P_harvest, p.P_loss, p.Z1, p.stick_fraction,
+          double(p.moving), double(p.stable), double(p.periods)};
+}
+
+/// "K/N": run the K-th of N contiguous pieces of the points (1 <= K <= N).
+struct Shard {
+  std::size_t index = 1, count = 1;
+  /// [begin, end) of the piece of n points; pieces differ in size by at most one.
+  std::pair<std::size_t, std::size_t> range(std::size_t n) const {
+    return {n * (index - 1) / count, n * index / count};
+  }
+};
+inline Shard parse_shard(const std::string& flag, const std::string& text) {
+  const auto slash = text.find('/');
+  auto integer = [&](const std::string& s) {
+    char* end = nullptr;
+    const long v = std::strtol(s.c_str(), &end, 10);
+    if (s.empty() || end != s.c_str() + s.size() || v < 1)
+      throw InputError(flag + ": expected K/N with integers 1 <= K <= N, got '" + text + "'");
+    return std::size_t(v);
+  };
+  if (slash == std::string::npos) throw InputError(flag + ": expected K/N, got '" + text + "'");
+  Shard s{integer(text.substr(0, slash)), integer(text.substr(slash + 1))};
+  if (s.index > s.count) throw InputError(flag + ": K must be <= N, got '" + text + "'");
+  return s;
+}
+
+/// The shared main of nlh-sweep (`over_frequency`) and nlh-level (over Y).
+inline int sweep_main(int argc, char** argv, bool over_frequency) {
+  ModelFlags model;
+  std::string omega_text, y_text, method_text = "hb", out_path, shard_text = "1/1";
+  unsigned threads = default_threads();
+  SweepAccuracy acc;
+  const std::string description =
+      over_frequency
+          ? "Frequency response of a base-excited harvester  M z'' + c1 z' + c3 z'^3 + fs sgn(z') + k z + k3 z^3 "
+            "= m w^2 Y sin(w t): steady states over Omega = w / wn (wn = sqrt(k / M)) at one base amplitude Y."
+          : "Level curve of a base-excited harvester  M z'' + c1 z' + c3 z'^3 + fs sgn(z') + k z + k3 z^3 "
+            "= m w^2 Y sin(w t): steady states over the base amplitude Y at one Omega = w / wn.";
+  return run(
+      argc, argv, description,
+      [&](CLI::App& app) {
+        add_model_flags(app, model);
+        if (over_frequency) {
+          app.add_option("--Y", y_text, "base displacement amplitude Y [m]")->required();
+          app.add_option("--Omega", omega_text, "MIN:MAX:COUNT (endpoints included) or VALUE; Omega = w / wn")
+              ->required();
+        } else {
+          app.add_option("--Omega", omega_text, "frequency ratio Omega = w / wn (one VALUE)")->required();
+          app.add_option("--Y", y_text, "base amplitudes [m]: MIN:MAX:COUNT (endpoints included) or VALUE")
+              ->required();
+        }
+        app.add_option("--method", method_text,
+                       "hb (first-harmonic balance) | time:exact (time integration, exact stick-slip) | "
+                       "time:tanh=<eps> (sgn(v) -> tanh(v/eps), eps in m/s)")
+            ->capture_default_str();
+        app.add_option("--out", out_path, "CSV file (written atomically); stdout without it");
+        app.add_option("--threads", threads, "worker threads (default: all cores)");
+        app.add_option("--shard", shard_text,
+                       "K/N: compute only the K-th of N contiguous pieces of the points; the header is written "
+                       "by shard 1 only, so concatenating the N outputs in order equals one full run")
+            ->capture_default_str();
+        app.add_option("--rtol", acc.rtol, "time integration: CVODE relative tolerance")->capture_default_str();
+        app.add_option("--settle-tol", acc.settle_tol, "time integration: steady-state settling tolerance")
+            ->capture_default_str();
+      },
+      [&]() -> int {
+        const SweepOscillator base = make_oscillator(model);
+        const Method method = parse_method("--method", method_text);
+        const Shard shard = parse_shard("--shard", shard_text);
+        detail::flag_positive("--rtol", acc.rtol);
+        detail::flag_positive("--settle-tol", acc.settle_tol);
+        if (threads < 1) throw InputError("--threads: must be >= 1");
+        const std::vector<double> omegas = parse_range("--Omega", omega_text, true);
+        const std::vector<double> ys = parse_range("--Y", y_text, true);
+        if (!over_frequency && omegas.size() != 1) throw InputError("--Omega: expected one VALUE");
+        if (over_frequency && ys.size() != 1) throw InputError("--Y: expected one VALUE");
+        for (double o : omegas)
+          if (!(o > 0)) throw InputError("--Omega: must be > 0, got " + detail::num(o));
+        for (double y : ys)
+          if (!(y > 0)) throw InputError("--Y: must be > 0, got " + detail::num(y));
+        const double wn = natural_frequency(base);
+        std::vector<std::pair<double, double>> wY;
+        for (double o : omegas)
+          for (double y : ys) wY.emplace_back(o * wn, y);
+        const auto [begin, end] = shard.range(wY.size());
+        const std::vector<std::pair<double, double>> piece(wY.begin() + long(begin), wY.begin() + long(end));
+        const std::vector<SweepPoint> points = run_sweep(base, piece, method, threads, acc);
+
+        std::ostringstream text;
+        if (shard.index == 1) {
+          const auto& columns = sweep_columns();
+          for (std::size_t i = 0; i < columns.size(); ++i) text << (i ? "," : "") << columns[i];
+          text << '\n';
+        }
+        {
+          // CsvWriter always writes a header; rows only are needed here, formatted the same way.
+          std::ostringstream scratch;
+          CsvWriter csv(scratch, sweep_columns());
+          for (const SweepPoint& p : points) csv.row(sweep_row(p));
+          const std::string s = scratch.str();
+          text << s.substr(s.find('\n') + 1);
+        }
+        if (out_path.empty()) std::cout << text.str() << std::flush;
+        else write_file_atomically(out_path, text.str());
+        return 0;
+      });
+}
+
+}  // namespace nlh::app
