@@ -22,7 +22,7 @@ std::string error_of(const std::string& csv, const std::string& name = "rec.csv"
 }  // namespace
 
 TEST_CASE("the real EMPS record reads as a force-driven record at 1 kHz") {
-  const Record r = read_record("/work/shared/data/emps/estimation.csv");
+  const Record r = read_record(NLH_SOURCE_DIR "/tests/data/emps/estimation.csv");
   CHECK(r.drive == Drive::force);
   CHECK(r.size() == 24841);
   CHECK(r.sample_rate_hz == Approx(1000.0));
