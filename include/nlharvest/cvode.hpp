@@ -49,7 +49,7 @@ inline std::string cvode_hint(int flag) {
 template <class Problem>
 class Cvode {
  public:
-  Cvode(Problem& problem, int n, double rtol, const double* atol) : problem_(problem), n_(n) {
+  Cvode(Problem& problem, int n, double rtol, const double* atol, int lmm = CV_BDF) : problem_(problem), n_(n) {
 #if SUNDIALS_VERSION_MAJOR >= 7
     check(SUNContext_Create(SUN_COMM_NULL, &ctx_), "SUNContext_Create", 0.0);
 #else
@@ -60,7 +60,7 @@ class Cvode {
     for (int i = 0; i < n; ++i) NV_Ith_S(y_, i) = 0.0, NV_Ith_S(atol_, i) = atol[i];
     A_ = SUNDenseMatrix(n, n, ctx_);
     LS_ = SUNLinSol_Dense(y_, A_, ctx_);
-    mem_ = CVodeCreate(CV_BDF, ctx_);
+    mem_ = CVodeCreate(lmm, ctx_);
     if (!y_ || !atol_ || !A_ || !LS_ || !mem_) {
       release();
       throw std::runtime_error("CVODE: could not allocate the integrator");

@@ -28,8 +28,14 @@ enum StateIndex { Z_ = 0, V_ = 1, E_HARVESTED = 2, E_LOST = 3, E_STORED = 4, E_I
 constexpr int state_size = 8;
 using State = std::array<double, state_size>;
 
+/// CVODE's linear multistep family: BDF (stiff problems, the default) or Adams-Moulton
+/// (non-stiff, smooth problems at tight tolerances, up to order 12); both use the
+/// dense Newton solver with the analytic Jacobian.
+enum class Multistep { bdf, adams };
+
 struct IntegrationOptions {
   FrictionTreatment friction = FrictionTreatment::exact_stick_slip();
+  Multistep method = Multistep::bdf;
   double rtol = 1e-9;
   double z_scale = 1e-3;     // m, typical displacement: absolute tolerance = rtol * z_scale
   double v_scale = 1e-2;     // m/s
@@ -60,7 +66,8 @@ class TimeIntegrator {
   TimeIntegrator(const Osc& osc, IntegrationOptions options = {})
       : problem_{&osc, FrictionPhase::smooth, options.friction.eps, 0.0},
         options_((options.validate(), options)),
-        cvode_(problem_, state_size, options_.rtol, tolerances(options_).data()) {
+        cvode_(problem_, state_size, options_.rtol, tolerances(options_).data(),
+               options_.method == Multistep::adams ? CV_ADAMS : CV_BDF) {
     if (options_.max_step > 0) cvode_.set_max_step(options_.max_step);
   }
 

@@ -1,9 +1,8 @@
 // Periodic steady state of a harmonically base-excited oscillator by time integration.
 //
 // Settling is detected period by period: the response is settled when, between
-// two consecutive periods, the state at the period boundary changes by less
-// than `settle_tol` times the amplitude (z, and v / w) and the half peak-to-peak
-// amplitude changes by less than `settle_tol` relative. The start is the
+// two consecutive period boundaries, the state changes by less than
+// max(settle_tol, 20 rtol) times the amplitude (z, and v / w). The start is the
 // first-harmonic HB solution (not rest), and when plain settling is slow a
 // Newton shooting step on the period map (finite-difference monodromy) jumps to
 // the periodic orbit; the reported result always comes from a plain period that
@@ -24,7 +23,7 @@ struct SteadyStateOptions {
   double settle_tol = 1e-8;
   int max_periods = 20000;
   int average_periods = 1;     // average powers and amplitude over this many settled periods
-  int shooting_after = 6;      // plain periods before trying a shooting step (0 = never)
+  int shooting_after = 1;      // plain periods before the first shooting step (0 = never shoot)
   void validate() const {
     integration.validate();
     require_positive("settle_tol", settle_tol);
@@ -89,56 +88,55 @@ class SteadyStateSolver {
     SteadyState out;
     double t0 = 0.0;
     integrator_.reset(t0, z0, v0);
-    double previous_Z = -1.0;
-    int plain = 0, shots = 0;
+    // Period-to-period jitter of the integration itself is ~10 rtol; a tighter test could never pass.
+    const double settle_tol = std::max(options_.settle_tol, 20.0 * options_.integration.rtol);
+    int plain = 0, shots = 0, failed_shots = 0;
+    double last_residual = std::numeric_limits<double>::infinity();
     double stuck_before = 0.0;
     for (int n = 0; n < options_.max_periods; ++n) {
       const State start = integrator_.state();
       stuck_before = integrator_.stuck_time();
       begin_period(start[Z_]);
-      const State& end = integrator_.advance_to(t0 + T);
+      const State end = integrator_.advance_to(t0 + T);
       note(end[Z_]);
       ++out.periods;
       ++plain;
       const double Z = 0.5 * (z_max_ - z_min_);
       const double ref = std::max(Z, scale * 1e-6);
-      const bool settled = std::abs(end[Z_] - start[Z_]) <= options_.settle_tol * ref &&
-                           std::abs(end[V_] - start[V_]) <= options_.settle_tol * ref * w &&
-                           previous_Z >= 0 && std::abs(Z - previous_Z) <= options_.settle_tol * ref;
-      previous_Z = Z;
+      // The state at the period boundary determines the orbit of this 2-D
+      // periodically forced system, so its repetition is the periodicity test.
+      const double F[2] = {end[Z_] - start[Z_], end[V_] - start[V_]};
+      const double residual = std::max(std::abs(F[0]) / ref, std::abs(F[1]) / (ref * w));
+      const double t_start = t0;
       t0 += T;
-      if (settled) return finish(out, start, end, t0, T, stuck_before, e.phi);
-      if (options_.shooting_after > 0 && plain >= options_.shooting_after && shots < 8) {
-        // Newton step on the period map x -> P(x), started at the current boundary t0.
+      if (residual <= settle_tol) return finish(out, start, end, t0, T, stuck_before, e.phi);
+      if (shots > 0 && residual > 0.5 * last_residual) ++failed_shots;  // Newton is not contracting here
+      last_residual = residual;
+      if (options_.shooting_after > 0 && plain >= options_.shooting_after && failed_shots < 2 && shots < 20) {
+        // Newton step on the period map x -> P(x): the period just integrated is P(start);
+        // two more from perturbed starts give the monodromy by finite differences.
         ++shots;
-        plain = 0;
-        const State x = integrator_.state();
-        const double base[2] = {x[Z_], x[V_]};
-        double Px[2], J[2][2];
-        period_map(t0, T, base, Px);
-        out.periods += 3;
+        const double x[2] = {start[Z_], start[V_]};
+        double J[2][2];
         for (int j = 0; j < 2; ++j) {
-          double xp[2] = {base[0], base[1]};
+          double xp[2] = {x[0], x[1]};
           const double h = 1e-6 * (j == 0 ? ref : ref * w);
           xp[j] += h;
           double Pp[2];
-          period_map(t0, T, xp, Pp);
-          J[0][j] = (Pp[0] - Px[0]) / h - (j == 0);
-          J[1][j] = (Pp[1] - Px[1]) / h - (j == 1);
+          period_map(t_start, T, xp, Pp);
+          ++out.periods;
+          J[0][j] = (Pp[0] - end[Z_]) / h - (j == 0);
+          J[1][j] = (Pp[1] - end[V_]) / h - (j == 1);
         }
-        const double F[2] = {Px[0] - base[0], Px[1] - base[1]};
         const double det = J[0][0] * J[1][1] - J[0][1] * J[1][0];
-        double zn = base[0], vn = base[1];
+        double zn = end[Z_], vn = end[V_];  // fallback: the plain iterate
         if (std::isfinite(det) && std::abs(det) > 1e-14) {
-          zn -= (J[1][1] * F[0] - J[0][1] * F[1]) / det;
-          vn -= (-J[1][0] * F[0] + J[0][0] * F[1]) / det;
+          const double zs = x[0] - (J[1][1] * F[0] - J[0][1] * F[1]) / det;
+          const double vs = x[1] - (-J[1][0] * F[0] + J[0][0] * F[1]) / det;
+          if (std::isfinite(zs) && std::isfinite(vs) && std::abs(zs - x[0]) < 10 * ref) zn = zs, vn = vs;
         }
-        if (!std::isfinite(zn) || !std::isfinite(vn) || std::abs(zn) > 100 * ref + std::abs(base[0])) {
-          zn = Px[0];  // reject a wild step: keep the plain iterate
-          vn = Px[1];
-        }
-        integrator_.reset(t0, zn, vn);
-        previous_Z = -1.0;
+        integrator_.reset(t0, zn, vn);  // the forcing is T-periodic: restart at this boundary
+        plain = options_.shooting_after - 1;  // shoot again after one period if still not settled
       }
     }
     throw SteadyStateError("no periodic steady state after " + std::to_string(options_.max_periods) +
