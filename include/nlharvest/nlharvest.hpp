@@ -17,6 +17,8 @@
 #include "integrate.hpp"
 #include "steady_state.hpp"
 #include "harmonic_balance/first_harmonic.hpp"
+#include "harmonic_balance/multi_harmonic.hpp"
+#include "harmonic_balance/continuation.hpp"
 #include "table.hpp"
 #include "identify/record.hpp"
 #include "identify/virtual_rig.hpp"
