@@ -141,3 +141,25 @@ TEST_CASE("run_sweep: the same results on one thread and on two") {
     CHECK(one[i].Omega == Approx(0.3 + 0.3 * double(i)));
   }
 }
+
+TEST_CASE("nlh-paper: a coarse run writes every table, figure CSV and PNG; bad flags name the flag") {
+  const fs::path d = scratch() / "paper";
+  const Run r = run("nlh-paper", "--out " + d.string() + " --frequency-points 6 --level-points 6");
+  INFO(r.err);
+  REQUIRE(r.code == 0);
+  for (const char* f : {"table3.csv", "table4.csv", "fig2a.csv", "fig2b.csv", "fig3a.csv", "fig3b.csv", "fig4a.csv",
+                        "fig4b.csv", "fig5a.csv", "fig5b.csv", "fig2.png", "fig3.png", "fig4.png", "fig5.png",
+                        "hb_error.csv", "hb_error.md", "hb_error.png"}) {
+    INFO(f);
+    CHECK(fs::file_size(d / f) > 0);
+  }
+  const nlh::Table fig2a = nlh::read_table((d / "fig2a.csv").string());
+  CHECK(fig2a.rows() == 6);
+  CHECK(fig2a.has("Z_over_Y_cubic_hb"));
+  CHECK(fig2a.has("Z_over_Y_cubic_time"));
+  CHECK(r.out.find("| Lin + Coulomb | 1.347 | 0 | 1 | 1.347 |") != std::string::npos);
+  CHECK(r.out.find("| Polynomial | 0.77 | 0.0263 |") != std::string::npos);
+  const Run bad = run("nlh-paper", "--out " + d.string() + " --frequency-points 1");
+  CHECK(bad.code != 0);
+  CHECK(bad.err.find("--frequency-points") != std::string::npos);
+}
