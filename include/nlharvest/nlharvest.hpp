@@ -22,3 +22,5 @@
 #include "table.hpp"
 #include "identify/record.hpp"
 #include "identify/virtual_rig.hpp"
+#include "rig/ball_screw_rig.hpp"
+#include "rig/transmissibility_fit.hpp"

@@ -1,0 +1,476 @@
+// Figures 8-11 of the seed paper (the ball-screw rig, Sections 3-4) as
+// simulations, the load tuning, and rig.json with the derived quantities.
+// Self-contained so nlh-rig and nlh-paper can both call write_rig_outputs().
+//
+// Simulations (all with the rig's Coulomb friction):
+//  * "time domain": periodic steady state with exact stick-slip
+//    (nlh::steady_state); Z is half peak-to-peak, P the power in Rl.
+//  * "first harmonic": describing-function balance (eq. 5 with the rig's laws).
+//  Fig 8  |Z/Y| vs f (open and load circuit) for several base amplitudes, time
+//         domain, with the frictionless linear transmissibility for reference.
+//  Fig 9  Z and P vs Y at the level frequency (default fn), load circuit, for the
+//         paper's (overdamped) rig and an underdamped variant (smaller c'm and
+//         larger Rl, set in RigFigureOptions), time domain.
+//  Fig 10 Z vs Y, open (a) and load (b) circuit: time domain and first harmonic.
+//  Fig 11 Fig 9 with a cubic damper c3 z'^3 (counted as lost: only Rl harvests)
+//         added, for both variants, time domain.
+//  load_tuning: P in Rl vs Rl at (tuning Y, tuning f), time domain with friction,
+//         and the frictionless linear closed form.
+#pragma once
+#include <nlohmann/json.hpp>
+
+#include <nlharvest/forces/cubic_viscous.hpp>
+#include <nlharvest/rig/ball_screw_rig.hpp>
+#include <nlharvest/rig/transmissibility_fit.hpp>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "atomic_file.hpp"
+#include "csv.hpp"
+#include "parallel.hpp"
+#include "plot.hpp"
+
+namespace nlh::app {
+
+struct RigFigureOptions {
+  std::vector<double> fig8_amplitudes{0.01, 0.025, 0.05};   // m, base amplitudes of Figure 8
+  double f_min_hz = 0.1, f_max_hz = 3.0;
+  int f_points = 59;
+  double level_frequency_hz = 0.0;    // Figures 9-11; 0 = the rig's natural frequency
+  double Y_max = 0.2;                 // m, Figures 9-11 span 0..Y_max
+  int Y_points = 41;
+  double underdamped_cm_prime = 5.0;  // N s/m, underdamped variant of Figures 9 and 11
+  double underdamped_Rl = 10.0;       // ohm
+  double cubic_c3 = 20.0;             // N s^3/m^3, the cubic damper of Figure 11
+  double tuning_Y = 0.1;              // m, excitation of the load tuning
+  double tuning_f_hz = 0.0;           // 0 = natural frequency
+  int tuning_points = 25;
+  std::optional<std::string> transmissibility_file;   // fit c'm (and fs if fit_fs) first
+  bool fit_fs = false;
+  bool plots = true;
+  unsigned threads = default_threads();
+
+  void validate() const {
+    if (fig8_amplitudes.empty()) throw InvalidParameter("parameter 'fig8 amplitudes' needs at least one value");
+    for (double Y : fig8_amplitudes) require_positive("fig8 amplitude", Y);
+    require_positive("f_min_hz", f_min_hz);
+    if (!(f_max_hz > f_min_hz)) throw InvalidParameter("parameter 'f_max_hz' must be > f_min_hz");
+    if (f_points < 2) throw InvalidParameter("parameter 'f_points' must be >= 2");
+    require_nonnegative("level_frequency_hz", level_frequency_hz);
+    require_positive("Y_max", Y_max);
+    if (Y_points < 2) throw InvalidParameter("parameter 'Y_points' must be >= 2");
+    require_nonnegative("underdamped_cm_prime", underdamped_cm_prime);
+    require_positive("underdamped_Rl", underdamped_Rl);
+    require_nonnegative("cubic_c3", cubic_c3);
+    require_positive("tuning_Y", tuning_Y);
+    require_nonnegative("tuning_f_hz", tuning_f_hz);
+    if (tuning_points < 3) throw InvalidParameter("parameter 'tuning_points' must be >= 3");
+  }
+};
+
+struct RigOutputs {
+  rig::RigConstants rig;                // as used for the figures (fitted c'm/fs if a fit was asked)
+  rig::RigDerived derived;
+  std::vector<rig::PrintedVsComputed> consistency;
+  rig::LoadTuning tuning;
+  double tuning_linear_Rl = 0, tuning_linear_P = 0;
+  std::optional<rig::TransmissibilityFit> fit;
+  std::vector<std::filesystem::path> files;
+  double seconds = 0;
+  std::string summary;                  // human-readable, also printed by nlh-rig
+};
+
+namespace rig_detail {
+inline std::vector<double> linspace(double a, double b, int n) {
+  std::vector<double> v(static_cast<std::size_t>(n));
+  for (int i = 0; i < n; ++i) v[std::size_t(i)] = a + (b - a) * i / (n - 1);
+  return v;
+}
+inline std::string fmt(const char* f, double x) {
+  char b[64];
+  std::snprintf(b, sizeof b, f, x);
+  return b;
+}
+// Figures need plotting accuracy only: the library defaults (rtol 1e-9, settling 1e-8).
+inline SteadyStateOptions steady_options() { return SteadyStateOptions{}; }
+struct Point {
+  double Z = 0, P = 0, stick = 0;
+};
+template <class Osc>
+Point solve(const Osc& osc) {
+  const SteadyState s = steady_state(osc, steady_options());
+  return {s.Z, s.P_harvest, s.stick_fraction};
+}
+inline void csv_file(RigOutputs& out, const std::filesystem::path& path, const std::vector<std::string>& meta,
+                     const std::vector<std::string>& columns, const std::vector<std::vector<double>>& rows) {
+  AtomicFile f(path);
+  for (const auto& m : meta) f.stream() << "# " << m << "\n";
+  CsvWriter w(f.stream(), columns);
+  for (const auto& r : rows) w.row(r);
+  f.commit();
+  out.files.push_back(path);
+}
+}  // namespace rig_detail
+
+/// Writes fig8.csv, fig9.csv, fig10a.csv, fig10b.csv, fig11.csv, load_tuning.csv (+ a PNG
+/// each), fit.csv if a transmissibility fit was asked, and rig.json into `dir`.
+inline RigOutputs write_rig_outputs(const std::filesystem::path& dir, const rig::RigConstants& constants,
+                                    const RigFigureOptions& opt = {}) {
+  using namespace rig;
+  using rig_detail::fmt;
+  using rig_detail::linspace;
+  using rig_detail::Point;
+  const auto start = std::chrono::steady_clock::now();
+  constants.validate();
+  opt.validate();
+  ensure_directory(dir);
+  RigOutputs out;
+  out.rig = constants;
+
+  // ---- optional fit of c'm (and fs) to a measured open-circuit transmissibility ----
+  std::optional<TransmissibilityData> measured;
+  if (opt.transmissibility_file) {
+    measured = read_transmissibility(*opt.transmissibility_file, opt.fit_fs ? 2 : 1);
+    TransmissibilityFitOptions fo;
+    fo.fit_fs = opt.fit_fs;
+    out.fit = fit_transmissibility(*measured, constants, fo);
+    out.rig = out.fit->rig;
+    std::vector<std::vector<double>> rows;
+    for (std::size_t i = 0; i < measured->size(); ++i)
+      rows.push_back({measured->f_hz[i], measured->Y[i], measured->Z[i], out.fit->Z_model[i],
+                      measured->Z[i] / measured->Y[i], out.fit->Z_model[i] / measured->Y[i]});
+    rig_detail::csv_file(out, dir / "fit.csv",
+                         {"figure: fit of c'm to the open-circuit transmissibility " + *opt.transmissibility_file,
+                          "cm_prime_N_s_per_m: " + fmt("%.6g", out.fit->cm_prime().value)},
+                         {"f_hz", "Y_m", "Z_measured_m", "Z_model_m", "Z_over_Y_measured", "Z_over_Y_model"}, rows);
+  }
+  const RigConstants& r = out.rig;
+  out.derived = derive(r);
+  out.consistency = paper_consistency(constants);   // the paper's printed values vs the given constants
+  const RigDerived& d = out.derived;
+  const double f_level = opt.level_frequency_hz > 0 ? opt.level_frequency_hz : d.f_n;
+  const double w_level = 2 * pi * f_level;
+  RigConstants under = r;
+  under.cm_prime = opt.underdamped_cm_prime;
+  under.Rl = opt.underdamped_Rl;
+  const RigDerived du = derive(under);
+  const unsigned threads = opt.threads;
+  auto no_state = [] { return 0; };
+
+  // ---- Figure 8: transmissibility vs frequency ----
+  const std::vector<double> fs = linspace(opt.f_min_hz, opt.f_max_hz, opt.f_points);
+  const std::size_t nY8 = opt.fig8_amplitudes.size(), nf = fs.size();
+  const auto fig8 = parallel_map<Point>(
+      2 * nY8 * nf, threads, no_state,
+      [&](int, std::size_t i) {
+        const Circuit c = i / (nY8 * nf) == 0 ? Circuit::open : Circuit::load;
+        const double Y = opt.fig8_amplitudes[(i / nf) % nY8], f = fs[i % nf];
+        return rig_detail::solve(rig_oscillator(r, c, HarmonicBase{Y, 2 * pi * f, 0.0}));
+      },
+      "fig8");
+  auto linear_T = [&](Circuit c, double w) {
+    return r.m * w * w / std::hypot(r.k - d.M * w * w, w * rig_damping(r, c).total());
+  };
+  {
+    std::vector<std::vector<double>> rows;
+    std::vector<Panel> panels;
+    for (int ci = 0; ci < 2; ++ci) {
+      const Circuit c = ci == 0 ? Circuit::open : Circuit::load;
+      Panel p{std::string("Fig. 8") + (ci == 0 ? "a" : "b") + ": " + to_string(c) + " circuit (zeta = " +
+                  fmt("%.2f", ci == 0 ? d.zeta_open : d.zeta_load) + ")",
+              "frequency f [Hz]", "|Z/Y|", {}, false, false, "set key top left\nset yrange [0:*]"};
+      Series lin{"frictionless linear", {}, {}, "lines lw 2 dt 2 lc rgb 'black'"};
+      for (std::size_t k = 0; k < nY8; ++k) {
+        const double Y = opt.fig8_amplitudes[k];
+        Series s{"Y = " + fmt("%g", Y * 1e3) + " mm, exact stick-slip", {}, {}, "linespoints lw 2 pt 7 ps 0.5"};
+        for (std::size_t j = 0; j < nf; ++j) {
+          const Point& q = fig8[std::size_t(ci) * nY8 * nf + k * nf + j];
+          const double w = 2 * pi * fs[j];
+          rows.push_back({fs[j], w, Y, double(ci), q.Z, q.Z / Y, linear_T(c, w), q.stick, q.P});
+          s.x.push_back(fs[j]);
+          s.y.push_back(q.Z / Y);
+        }
+        p.series.push_back(s);
+      }
+      for (double f : linspace(opt.f_min_hz, opt.f_max_hz, 200)) {
+        lin.x.push_back(f);
+        lin.y.push_back(linear_T(c, 2 * pi * f));
+      }
+      p.series.push_back(lin);
+      panels.push_back(p);
+    }
+    rig_detail::csv_file(out, dir / "fig8.csv",
+                         {"figure: 8, transmissibility vs frequency, exact stick-slip steady state",
+                          "load_circuit: 0 = open, 1 = load (Rl = " + fmt("%g", r.Rl) + " ohm)"},
+                         {"f_hz", "omega_rad_s", "Y_m", "load_circuit", "Z_m", "Z_over_Y", "Z_over_Y_frictionless",
+                          "stick_fraction", "P_load_W"},
+                         rows);
+    if (opt.plots) {
+      plot_png(dir / "fig8.png", panels);
+      out.files.push_back(dir / "fig8.png");
+    }
+  }
+
+  // ---- Figures 9, 10, 11: level curves at f_level ----
+  const std::vector<double> Ys = linspace(0.0, opt.Y_max, opt.Y_points);
+  const std::size_t nY = Ys.size();
+  // per Y: 0 over/load, 1 under/load, 2 over+cubic, 3 under+cubic, 4 open; HB: 5 open, 6 load
+  constexpr std::size_t cases = 7;
+  const auto level = parallel_map<Point>(
+      cases * nY, threads, no_state,
+      [&](int, std::size_t i) -> Point {
+        const std::size_t c = i / nY;
+        const double Y = Ys[i % nY];
+        if (Y == 0.0) return {};
+        const HarmonicBase base{Y, w_level, 0.0};
+        const CubicViscous cubic{opt.cubic_c3, Power::lost};
+        switch (c) {
+          case 0: return rig_detail::solve(rig_oscillator(r, Circuit::load, base));
+          case 1: return rig_detail::solve(rig_oscillator(under, Circuit::load, base));
+          case 2: return rig_detail::solve(rig_oscillator_with(r, Circuit::load, base, cubic));
+          case 3: return rig_detail::solve(rig_oscillator_with(under, Circuit::load, base, cubic));
+          case 4: return rig_detail::solve(rig_oscillator(r, Circuit::open, base));
+          default: {
+            const Circuit cc = c == 5 ? Circuit::open : Circuit::load;
+            const FirstHarmonic fh = solve_first_harmonic(rig_oscillator(r, cc, base));
+            return {fh.Z, load_power_harmonic(r, r.Rl, w_level, fh.Z) * (cc == Circuit::load), 0.0};
+          }
+        }
+      },
+      "level curves");
+  auto at = [&](std::size_t c, std::size_t j) -> const Point& { return level[c * nY + j]; };
+  auto series = [&](std::string title, std::size_t c, bool power, double scale, std::string style) {
+    Series s{std::move(title), {}, {}, std::move(style)};
+    for (std::size_t j = 0; j < nY; ++j) {
+      s.x.push_back(Ys[j] * 1e3);
+      s.y.push_back((power ? at(c, j).P : at(c, j).Z) * scale);
+    }
+    return s;
+  };
+  const std::string over_t = "overdamped (paper), zeta = " + fmt("%.2f", d.zeta_load);
+  const std::string under_t = "underdamped, zeta = " + fmt("%.2f", du.zeta_load);
+  const std::string at_f = "f = " + fmt("%.3f", f_level) + " Hz";
+  const std::string under_meta = "underdamped_variant: c'm = " + fmt("%g", under.cm_prime) +
+                                 " N s/m, Rl = " + fmt("%g", under.Rl) + " ohm, zeta_load = " +
+                                 fmt("%.4f", du.zeta_load);
+  {
+    std::vector<std::vector<double>> rows;
+    for (std::size_t j = 0; j < nY; ++j)
+      rows.push_back({Ys[j], at(0, j).Z, at(0, j).P, at(0, j).stick, at(1, j).Z, at(1, j).P, at(1, j).stick});
+    rig_detail::csv_file(out, dir / "fig9.csv",
+                         {"figure: 9, load circuit, exact stick-slip steady state",
+                          "frequency_hz: " + fmt("%.6g", f_level), under_meta},
+                         {"Y_m", "Z_overdamped_m", "P_load_overdamped_W", "stick_fraction_overdamped",
+                          "Z_underdamped_m", "P_load_underdamped_W", "stick_fraction_underdamped"},
+                         rows);
+    if (opt.plots) {
+      plot_png(dir / "fig9.png",
+               {Panel{"Fig. 9a: relative displacement, load circuit, " + at_f, "base amplitude Y [mm]", "Z [mm]",
+                      {series(under_t, 1, false, 1e3, "lines lw 2 dt 4 lc rgb 'red'"),
+                       series(over_t, 0, false, 1e3, "lines lw 2 lc rgb 'blue'")},
+                      false, false, "set key top left"},
+                Panel{"Fig. 9b: power in Rl, load circuit, " + at_f, "base amplitude Y [mm]", "P [W]",
+                      {series(under_t, 1, true, 1.0, "lines lw 2 dt 4 lc rgb 'red'"),
+                       series(over_t, 0, true, 1.0, "lines lw 2 lc rgb 'blue'")},
+                      false, false, "set key top left"}});
+      out.files.push_back(dir / "fig9.png");
+    }
+  }
+  for (int ci = 0; ci < 2; ++ci) {
+    const std::size_t td = ci == 0 ? 4 : 0, hb = ci == 0 ? 5 : 6;
+    const std::string name = ci == 0 ? "fig10a" : "fig10b";
+    std::vector<std::vector<double>> rows;
+    for (std::size_t j = 0; j < nY; ++j) rows.push_back({Ys[j], at(td, j).Z, at(hb, j).Z, at(td, j).stick});
+    rig_detail::csv_file(out, dir / (name + ".csv"),
+                         {std::string("figure: 10") + (ci == 0 ? "a, open" : "b, load") + " circuit level curve",
+                          "frequency_hz: " + fmt("%.6g", f_level)},
+                         {"Y_m", "Z_time_domain_m", "Z_first_harmonic_m", "stick_fraction"}, rows);
+    if (opt.plots) {
+      plot_png(dir / (name + ".png"),
+               {Panel{std::string("Fig. 10") + (ci == 0 ? "a: open" : "b: load") + " circuit, " + at_f,
+                      "base amplitude Y [mm]", "Z [mm]",
+                      {series("exact stick-slip (time domain)", td, false, 1e3, "lines lw 2 lc rgb 'black'"),
+                       series("first-harmonic balance", hb, false, 1e3, "points pt 6 ps 1 lc rgb 'red'")},
+                      false, false, "set key top left"}},
+               800, 520);
+      out.files.push_back(dir / (name + ".png"));
+    }
+  }
+  {
+    std::vector<std::vector<double>> rows;
+    for (std::size_t j = 0; j < nY; ++j)
+      rows.push_back({Ys[j], at(0, j).Z, at(2, j).Z, at(0, j).P, at(2, j).P, at(1, j).Z, at(3, j).Z, at(1, j).P,
+                      at(3, j).P});
+    rig_detail::csv_file(out, dir / "fig11.csv",
+                         {"figure: 11, load circuit with a cubic damper c3 z'^3 (lost), exact stick-slip",
+                          "frequency_hz: " + fmt("%.6g", f_level), "c3_N_s3_per_m3: " + fmt("%g", opt.cubic_c3),
+                          under_meta},
+                         {"Y_m", "Z_overdamped_m", "Z_overdamped_cubic_m", "P_load_overdamped_W",
+                          "P_load_overdamped_cubic_W", "Z_underdamped_m", "Z_underdamped_cubic_m",
+                          "P_load_underdamped_W", "P_load_underdamped_cubic_W"},
+                         rows);
+    if (opt.plots) {
+      const std::string c3 = "with c3 = " + fmt("%g", opt.cubic_c3);
+      const std::string key = "set key top left";
+      plot_png(dir / "fig11.png",
+               {Panel{"Fig. 11a: Z, overdamped (paper)", "Y [mm]", "Z [mm]",
+                      {series("linear", 0, false, 1e3, "lines lw 2 lc rgb 'blue'"),
+                       series(c3, 2, false, 1e3, "lines lw 2 dt 4 lc rgb 'red'")}, false, false, key},
+                Panel{"Fig. 11b: P in Rl, overdamped (paper)", "Y [mm]", "P [W]",
+                      {series("linear", 0, true, 1.0, "lines lw 2 lc rgb 'blue'"),
+                       series(c3, 2, true, 1.0, "lines lw 2 dt 4 lc rgb 'red'")}, false, false, key},
+                Panel{"Fig. 11c: Z, underdamped variant", "Y [mm]", "Z [mm]",
+                      {series("linear", 1, false, 1e3, "lines lw 2 lc rgb 'blue'"),
+                       series(c3, 3, false, 1e3, "lines lw 2 dt 4 lc rgb 'red'")}, false, false, key},
+                Panel{"Fig. 11d: P in Rl, underdamped variant", "Y [mm]", "P [W]",
+                      {series("linear", 1, true, 1.0, "lines lw 2 lc rgb 'blue'"),
+                       series(c3, 3, true, 1.0, "lines lw 2 dt 4 lc rgb 'red'")}, false, false, key}},
+               2000, 480);
+      out.files.push_back(dir / "fig11.png");
+    }
+  }
+
+  // ---- load tuning: Rl maximising the power in Rl at (tuning_Y, tuning_f) ----
+  const double f_tune = opt.tuning_f_hz > 0 ? opt.tuning_f_hz : d.f_n, w_tune = 2 * pi * f_tune;
+  {
+    LoadTuningOptions lo;
+    lo.model = PowerModel::time_domain;
+    lo.scan_points = opt.tuning_points;
+    lo.tol = 1e-4;
+    lo.steady = rig_detail::steady_options();
+    out.tuning = optimal_load(r, opt.tuning_Y, w_tune, lo);
+    RigConstants frictionless = r;
+    frictionless.fs = 0.0;
+    out.tuning_linear_Rl = optimal_load_linear(frictionless, w_tune);
+    out.tuning_linear_P = load_power_linear(frictionless, opt.tuning_Y, w_tune, out.tuning_linear_Rl);
+    std::vector<std::vector<double>> rows;
+    Series sim{"with friction (exact stick-slip)", {}, {}, "linespoints lw 2 pt 7 ps 0.6 lc rgb 'blue'"};
+    Series lin{"frictionless linear (closed form)", {}, {}, "lines lw 2 dt 2 lc rgb 'black'"};
+    for (const LoadPoint& q : out.tuning.curve) {
+      const double Pl = load_power_linear(frictionless, opt.tuning_Y, w_tune, q.Rl);
+      rows.push_back({q.Rl, q.Z, q.P_load, Pl});
+      sim.x.push_back(q.Rl);
+      sim.y.push_back(q.P_load);
+      lin.x.push_back(q.Rl);
+      lin.y.push_back(Pl);
+    }
+    rig_detail::csv_file(out, dir / "load_tuning.csv",
+                         {"figure: power in Rl vs Rl, load circuit", "Y_m: " + fmt("%.6g", opt.tuning_Y),
+                          "frequency_hz: " + fmt("%.6g", f_tune),
+                          "optimal_Rl_ohm: " + fmt("%.6g", out.tuning.optimum.Rl),
+                          "optimal_P_load_W: " + fmt("%.6g", out.tuning.optimum.P_load)},
+                         {"Rl_ohm", "Z_m", "P_load_W", "P_load_frictionless_W"}, rows);
+    if (opt.plots) {
+      Series opt_pt{"optimum " + fmt("%.3g", out.tuning.optimum.Rl) + " ohm", {out.tuning.optimum.Rl},
+                    {out.tuning.optimum.P_load}, "points pt 9 ps 2 lc rgb 'red'"};
+      plot_png(dir / "load_tuning.png",
+               {Panel{"Power in Rl, Y = " + fmt("%g", opt.tuning_Y * 1e3) + " mm, f = " + fmt("%.3f", f_tune) +
+                          " Hz",
+                      "load resistance Rl [ohm]", "P in Rl [W]", {sim, lin, opt_pt}, true, false,
+                      "set key top right\nset yrange [0:*]"}},
+               800, 520);
+      out.files.push_back(dir / "load_tuning.png");
+    }
+  }
+
+  // ---- rig.json ----
+  {
+    nlohmann::json j;
+    j["constants"] = {{"m_kg", r.m},
+                      {"lead_m", r.lead},
+                      {"reflected_inertia_kg_m2", r.reflected_inertia},
+                      {"reflected_inertia_note", "J_bs + J_g + J_c, not printed in the paper: chosen so M = 12.84 kg"},
+                      {"k_N_per_m", r.k},
+                      {"Kt_N_m_per_A", r.Kt},
+                      {"Ri_ohm", r.Ri},
+                      {"Rl_ohm", r.Rl},
+                      {"alpha", r.alpha},
+                      {"cm_prime_N_s_per_m", r.cm_prime},
+                      {"fs_N", r.fs}};
+    j["derived"] = {{"effective_mass_kg", d.M},
+                    {"reflected_mass_kg", d.reflected_mass},
+                    {"electrical_damping_N_s_per_m", d.c_electrical},
+                    {"electrical_damping_in_load_N_s_per_m", d.c_electrical_load},
+                    {"electrical_damping_in_internal_resistance_N_s_per_m", d.c_electrical_internal},
+                    {"mechanical_damping_N_s_per_m", d.c_mechanical},
+                    {"mechanical_damping_rotational_N_m_s_per_rad", d.c_mechanical_rotational},
+                    {"total_damping_load_circuit_N_s_per_m", d.c_total_load},
+                    {"total_damping_open_circuit_N_s_per_m", d.c_mechanical},
+                    {"critical_damping_N_s_per_m", d.c_critical},
+                    {"damping_ratio_open", d.zeta_open},
+                    {"damping_ratio_load", d.zeta_load},
+                    {"natural_frequency_rad_s", d.omega_n},
+                    {"natural_frequency_hz", d.f_n}};
+    j["load_tuning"] = {{"Y_m", opt.tuning_Y},
+                        {"frequency_hz", f_tune},
+                        {"model", "periodic steady state, exact stick-slip, with friction and mechanical damping"},
+                        {"optimal_Rl_ohm", out.tuning.optimum.Rl},
+                        {"optimal_P_load_W", out.tuning.optimum.P_load},
+                        {"optimal_Z_m", out.tuning.optimum.Z},
+                        {"evaluations", out.tuning.evaluations},
+                        {"frictionless_linear_optimal_Rl_ohm", out.tuning_linear_Rl},
+                        {"frictionless_linear_optimal_P_load_W", out.tuning_linear_P}};
+    nlohmann::json mism = nlohmann::json::array();
+    for (const auto& p : out.consistency)
+      mism.push_back({{"quantity", p.quantity}, {"unit", p.unit}, {"printed", p.printed}, {"computed", p.computed},
+                      {"relative_difference", p.relative_difference}, {"agrees_at_printed_precision", p.agrees},
+                      {"library_uses", p.used}});
+    j["paper_printed_vs_computed"] = mism;
+    j["figures"] = {{"level_frequency_hz", f_level},
+                    {"underdamped_cm_prime_N_s_per_m", under.cm_prime},
+                    {"underdamped_Rl_ohm", under.Rl},
+                    {"underdamped_damping_ratio_load", du.zeta_load},
+                    {"cubic_c3_N_s3_per_m3", opt.cubic_c3},
+                    {"fig8_amplitudes_m", opt.fig8_amplitudes}};
+    if (out.fit) {
+      nlohmann::json ps = nlohmann::json::array();
+      for (const auto& p : out.fit->parameters)
+        ps.push_back({{"name", p.name}, {"value", p.value}, {"standard_error", p.standard_error},
+                      {"ci_low", p.ci_low}, {"ci_high", p.ci_high}});
+      j["transmissibility_fit"] = {{"file", *opt.transmissibility_file}, {"parameters", ps},
+                                   {"confidence", out.fit->confidence}, {"points", out.fit->points},
+                                   {"rms_residual_Z_over_Y", out.fit->rms_residual},
+                                   {"residual_sd_Z_over_Y", out.fit->residual_sd},
+                                   {"evaluations", out.fit->evaluations}};
+    }
+    write_file_atomically(dir / "rig.json", j.dump(2) + "\n");
+    out.files.push_back(dir / "rig.json");
+  }
+
+  out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::ostringstream s;
+  s << "ball-screw rig (Sections 3-4)\n"
+    << "  effective mass M            " << fmt("%.4f", d.M) << " kg\n"
+    << "  electrical damping (eq. 12) " << fmt("%.2f", d.c_electrical) << " N s/m  (in Rl "
+    << fmt("%.2f", d.c_electrical_load) << ", in Ri " << fmt("%.2f", d.c_electrical_internal) << ")\n"
+    << "  mechanical damping c'm      " << fmt("%.2f", d.c_mechanical) << " N s/m\n"
+    << "  total damping c_g (load)    " << fmt("%.2f", d.c_total_load) << " N s/m\n"
+    << "  natural frequency           " << fmt("%.4f", d.f_n) << " Hz (" << fmt("%.4f", d.omega_n) << " rad/s)\n"
+    << "  damping ratio open / load   " << fmt("%.4f", d.zeta_open) << " / " << fmt("%.4f", d.zeta_load) << "\n"
+    << "  printed vs computed:\n";
+  for (const auto& p : out.consistency)
+    s << "    " << p.quantity << ": printed " << fmt("%g", p.printed) << ", computed " << fmt("%.4g", p.computed)
+      << " " << p.unit << (p.agrees ? "  (agrees)" : "  (MISMATCH " + fmt("%+.1f", 100 * p.relative_difference) + " %)")
+      << "\n";
+  s << "  optimal load at Y = " << fmt("%g", opt.tuning_Y) << " m, f = " << fmt("%.4f", f_tune)
+    << " Hz: Rl = " << fmt("%.4g", out.tuning.optimum.Rl) << " ohm, P = " << fmt("%.4g", out.tuning.optimum.P_load)
+    << " W (frictionless linear: Rl = " << fmt("%.4g", out.tuning_linear_Rl) << " ohm, P = "
+    << fmt("%.4g", out.tuning_linear_P) << " W)\n";
+  if (out.fit)
+    for (const auto& p : out.fit->parameters)
+      s << "  fit: " << p.name << " = " << fmt("%.5g", p.value) << " +- " << fmt("%.3g", p.standard_error) << " ("
+        << fmt("%g", 100 * out.fit->confidence) << " % CI " << fmt("%.5g", p.ci_low) << " .. "
+        << fmt("%.5g", p.ci_high) << "), rms residual in |Z/Y| " << fmt("%.3g", out.fit->rms_residual) << "\n";
+  s << "  wrote " << out.files.size() << " files to " << dir.string() << " in " << fmt("%.1f", out.seconds)
+    << " s\n";
+  out.summary = s.str();
+  return out;
+}
+
+}  // namespace nlh::app
