@@ -349,6 +349,24 @@ TEST_CASE("continuation in Y follows a fold of the level curve; sweeps equal sin
   CHECK(branch[folds[0]].Y > branch[folds[1]].Y);
   for (std::size_t i = folds[0] + 1; i < folds[1]; ++i) CHECK_FALSE(branch[i].stable);
 
+  // a level curve with Coulomb friction through the break-out threshold (m w^2 Y = 4 fs / pi
+  // at Y = 0.032 m): the regularised branch is smooth there, Z grows with Y, all stable
+  Oscillator coulomb(m1, Forces(LinearViscous{1.347}, CoulombFriction{1.0}), LinearSpring{k1},
+                     HarmonicBase{0.246, wn, 0.0});
+  ContinuationOptions co;
+  co.hb.harmonics = 3;
+  const auto level = continue_in_amplitude(coulomb, 0.01, 0.246, co);
+  CHECK(turning_points(level).empty());
+  for (std::size_t i = 1; i < level.size(); ++i) {
+    CHECK(level[i].Y > level[i - 1].Y);
+    CHECK(level[i].Z > level[i - 1].Z);
+    CHECK(level[i].stable);
+  }
+  const SteadyState top = steady_state(coulomb, accurate());
+  CHECK(std::abs(level.back().Z - top.Z) < 1e-2 * top.Z);
+  WARN("Coulomb level curve (H = 3): " << level.size() << " points, Z(Y = 0.246 m) = " << level.back().Z
+       << " m, exact stick-slip time integration " << top.Z << " m");
+
   // natural-parameter sweep on a single-valued response equals independent solves
   Oscillator cubic(m1, Forces(LinearViscous{0.3}, CoulombFriction{0.5}), LinearSpring{k1}, HarmonicBase{0.1, wn, 0.0});
   MultiHarmonicOptions ho;

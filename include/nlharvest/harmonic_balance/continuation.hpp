@@ -11,8 +11,9 @@
 // of the tangent. A sign change of dlambda/ds brackets a turning point, which is
 // then located (Illinois on the step length) and inserted into the branch.
 // With set-valued laws and automatic eps, eps is eps_relative times the peak
-// velocity of the previous point (frozen during each corrector), so eps follows
-// the branch smoothly; every point records the eps it solves exactly.
+// velocity of the previous point, floored at a tenth of the mass-line velocity
+// at the predicted parameter (MultiHarmonicSolver::eps_for), and frozen during
+// that corrector; every point records the eps it solves exactly.
 #pragma once
 #include <cmath>
 #include <sstream>
@@ -98,8 +99,11 @@ class Continuation {
 
     double ds = options_.initial_step, s = 0.0;
     while (int(branch.size()) < options_.max_points) {
-      const double eps = solver_.has_active_friction() ? solver_.eps_for(x) : 1.0;
-      if (solver_.has_active_friction()) solver_.set_eps(eps);
+      if (solver_.has_active_friction()) {  // eps at the predicted parameter, frozen for this step
+        const double predicted = lambda + ds * tl;
+        set_param(predicted > 0 ? predicted : lambda);
+        solver_.set_eps(solver_.eps_for(x));
+      }
       Eigen::VectorXd xn;
       double ln = 0.0, tln = 0.0;
       Eigen::VectorXd txn;

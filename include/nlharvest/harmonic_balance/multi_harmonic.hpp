@@ -23,13 +23,14 @@
 //
 // Stability: Floquet multipliers from the monodromy matrix, integrating the
 // variational equations  M dz'' + f_z(t) dz + f_v(t) dz' = 0  over one period
-// along the HB orbit with fixed-step RK4 (coefficients from the reconstructed
-// z(t), v(t)). Chosen over Hill's method because Hill's truncated eigenproblem
+// along the HB orbit with a fourth-order Magnus integrator (coefficients from
+// the reconstructed z(t), v(t); exact 2x2 exponentials, so stiff tanh friction
+// needs no tiny steps). Chosen over Hill's method because Hill's truncated eigenproblem
 // yields 2(2H+1) eigenvalues of which only 2 are meaningful and the sorting is
 // unreliable at low H (exactly where H = 1, 3 are used), while the 2x2
-// monodromy matrix is cheap, unambiguous and as accurate as the step. The step
-// count is set from the largest rate |f_v|/M, sqrt(|f_z|/M) on the orbit, so a
-// sharp tanh transition is resolved.
+// monodromy matrix is cheap, unambiguous and as accurate as the step. Caveat:
+// the orbit is the HB approximation, so at low H (H = 1) the multipliers near a
+// fold are approximate too: |mu| reaches 1 a little away from HB's own fold.
 #pragma once
 #include <Eigen/Dense>
 
@@ -67,7 +68,7 @@ struct MultiHarmonicOptions {
   double tolerance = 1e-10;      // converged when |R| <= tolerance * force scale
   int max_iterations = 60;       // Newton iterations
   bool stability = true;         // compute Floquet multipliers
-  int floquet_steps = 0;         // RK4 steps per period for the monodromy matrix; 0 = automatic
+  int floquet_steps = 0;         // Magnus steps per period for the monodromy matrix; 0 = automatic
   double stability_tolerance = 1e-6;  // stable when max |multiplier| < 1 + this
 
   void validate() const {
@@ -198,7 +199,8 @@ class MultiHarmonicSolver {
     friction_ = Osc::has_friction && (osc_.stick_limit(+1) > 0.0 || osc_.stick_limit(-1) > 0.0);
     N_ = options_.time_samples > 0 ? options_.time_samples : automatic_samples();
     basis_ = aft_basis(H_, N_);
-    z_.resize(N_); v_.resize(N_); f_.resize(N_); fz_.resize(N_); fv_.resize(N_); tmp_.resize(N_);
+    z_.resize(N_); v_.resize(N_); f_.resize(N_); fz_.resize(N_); fv_.resize(N_); fh_.resize(N_); fl_.resize(N_);
+    tmp_.resize(N_);
     cz_.resize(4 * H_ + 1); cv_.resize(4 * H_ + 1);
     R_.resize(n_); Fnl_.resize(n_); Fext_.resize(n_); dR_dw_.resize(n_); dR_dY_.resize(n_);
     J_.resize(n_, n_);
@@ -218,29 +220,32 @@ class MultiHarmonicSolver {
   double eps() const { return eps_; }
   void set_eps(double eps) { eps_ = require_positive("eps", eps); }
 
-  /// Velocity amplitude of the first-harmonic solution at the current (w, Y); when
-  /// first-harmonic HB predicts no motion (friction holds it), that of the smooth
-  /// laws' linearisation at rest, capped by the mass line F0 / (M w).
-  double velocity_scale() const {
+  /// A tenth of the mass-line velocity w Y m / M: the floor of every velocity
+  /// scale for eps, which keeps eps finite where friction holds the mass.
+  double velocity_floor() const {
     const HarmonicBase& e = osc_.excitation;
+    return 0.1 * e.w * e.Y * osc_.m / osc_.M;
+  }
+  /// Velocity scale for eps at the current (w, Y): the first-harmonic velocity
+  /// amplitude w Z_FH, at least velocity_floor().
+  double velocity_scale() const {
     const FirstHarmonic fh = solve_first_harmonic(osc_);
-    if (fh.moving && fh.Z > 0) return e.w * fh.Z;
-    const double F0 = osc_.m * e.w * e.w * e.Y;
-    const ForceSample s = osc_.forces(0.0, 0.0, FrictionPhase::stuck, 0.0);
-    const double dyn = std::hypot(s.dz - osc_.M * e.w * e.w, e.w * s.dv);
-    const double Zl = F0 / std::max(dyn, 1e-2 * osc_.M * e.w * e.w);
-    return e.w * Zl;
+    return std::max(fh.moving ? osc_.excitation.w * fh.Z : 0.0, velocity_floor());
   }
   /// eps the options ask for at the current (w, Y).
   double automatic_eps() const {
     if (options_.eps > 0) return options_.eps;
     return options_.eps_relative * std::max(velocity_scale(), 1e-300);
   }
-  /// eps_relative times the largest |v| of a solution (continuation keeps eps with the branch).
+  /// eps_relative times the peak velocity of a solution x, at least the floor.
+  /// Continuation uses it (x = the previous point) because the regularised
+  /// solution, unlike first-harmonic HB, is smooth through the break-out
+  /// threshold, where Z_FH grows like a root and would make eps jump.
   double eps_for(const Eigen::VectorXd& x) {
     if (options_.eps > 0) return options_.eps;
-    evaluate(x, false);
-    return options_.eps_relative * std::max(v_.cwiseAbs().maxCoeff(), 1e-300);
+    v_.noalias() = basis_->Ed * x;
+    const double vmax = osc_.excitation.w * v_.cwiseAbs().maxCoeff();
+    return options_.eps_relative * std::max({vmax, velocity_floor(), 1e-300});
   }
 
   /// Coefficients of the first-harmonic HB solution (zero when it predicts no motion).
@@ -268,19 +273,15 @@ class MultiHarmonicSolver {
 
   /// R(x) at the current excitation and eps; with `jacobian` also dR/dx, dR/dw and dR/dY.
   void evaluate(const Eigen::VectorXd& x, bool jacobian) {
+    sample(x);
+    project(x, jacobian);
+  }
+
+  /// The projections of evaluate() from the samples of the last sample(x) call.
+  void project(const Eigen::VectorXd& x, bool jacobian) {
     const AftBasis& b = *basis_;
     const HarmonicBase& e = osc_.excitation;
     const double w = e.w, M = osc_.M;
-    z_.noalias() = b.E * x;
-    v_.noalias() = b.Ed * x;
-    v_ *= w;
-    const double eps = friction_ ? eps_ : 1.0;
-    for (int j = 0; j < N_; ++j) {
-      const ForceSample s = osc_.forces(z_[j], v_[j], FrictionPhase::smooth, eps);
-      f_[j] = s.total;
-      fz_[j] = s.dz;
-      fv_[j] = s.dv;
-    }
     Fnl_.noalias() = b.Q.topRows(n_) * f_;
     Fnl_.tail(n_ - 1) *= 2.0;
     // drive m w^2 Y sin(th - phi) = m w^2 Y (cos(phi) sin th - sin(phi) cos th)
@@ -379,8 +380,13 @@ class MultiHarmonicSolver {
         evaluate(x, false);
         fail(it, rnorm / force_scale_, "the Newton direction does not reduce the residual (stagnation)");
       }
-      x += (accepted ? alpha : best_alpha) * dx_;
-      evaluate(x, true);
+      if (accepted) {  // the samples are those of the accepted trial: only the Jacobian is missing
+        x = trial_;
+        project(x, true);
+      } else {
+        x += best_alpha * dx_;
+        evaluate(x, true);
+      }
       rnorm = R_.norm();
     }
     return describe(x, it, rnorm / force_scale_);
@@ -411,66 +417,70 @@ class MultiHarmonicSolver {
     s.Z = 0.5 * (zmax - zmin);
     s.z_mean = 0.5 * (zmax + zmin);
     // average powers by quadrature over the AFT samples (spectrally accurate for smooth integrands)
-    const double eps = friction_ ? eps_ : 1.0;
     const double F0 = osc_.m * e.w * e.w * e.Y;
     double ph = 0, pl = 0, pin = 0;
     for (int j = 0; j < N_; ++j) {
-      const ForceSample f = osc_.forces(z_[j], v_[j], FrictionPhase::smooth, eps);
-      ph += f.role[int(Power::harvested)] * v_[j];
-      pl += f.role[int(Power::lost)] * v_[j];
+      ph += fh_[j] * v_[j];
+      pl += fl_[j] * v_[j];
       pin += F0 * std::sin(2.0 * pi * j / N_ - e.phi) * v_[j];
     }
     s.P_harvest = ph / N_;
     s.P_loss = pl / N_;
     s.P_in = pin / N_;
-    if (options_.stability) floquet(s);
+    if (options_.stability) floquet_from_samples(s);
     return s;
   }
 
-  /// Floquet multipliers of s (monodromy matrix by RK4 on the variational equations).
+  /// Floquet multipliers of s: monodromy matrix of the variational equations
+  /// Phi' = A(t) Phi, A = [[0, 1], [-f_z/M, -f_v/M]], by the fourth-order Magnus
+  /// integrator (two Gauss points, one commutator) with exact 2x2 exponentials.
+  /// Unlike explicit Runge-Kutta it stays stable and decays correctly however
+  /// stiff f_v/M is (tanh friction gives f_v ~ fs/eps, huge while creeping), so
+  /// the step count only has to resolve the motion, not the stiffness.
   void floquet(PeriodicSolution& s) {
+    if (friction_) eps_ = s.eps;
+    sample(s.coefficients);
+    floquet_from_samples(s);
+  }
+
+ private:
+  // floquet() when the AFT samples are those of s (as right after describe)
+  void floquet_from_samples(PeriodicSolution& s) {
     const double w = s.w, M = osc_.M, T = 2.0 * pi / w;
     const double eps = friction_ ? s.eps : 1.0;
     int steps = options_.floquet_steps;
     if (steps == 0) {
-      evaluate(s.coefficients, true);  // fz_, fv_ on the AFT samples
-      double rate = 0.0;
-      for (int j = 0; j < N_; ++j)
-        rate = std::max({rate, std::abs(fv_[j]) / M, std::sqrt(std::abs(fz_[j]) / M)});
-      rate = std::max(rate, w);
-      // >= 1024 steps: RK4's error on a lightly damped period is ~(2 pi / steps)^4 ~ 1e-9
-      steps = int(std::min(1e6, std::max({double(N_), 1024.0, std::ceil(8.0 * T * rate)})));
+      // 2 Gauss points in each of >= N/2 steps resolve the tanh transitions as the
+      // N AFT samples do; >= 1024 steps and 16 per
+      // natural period keep the error of the smooth part ~ (h omega)^4 / 1000 small
+      double omega = w;
+      for (int j = 0; j < N_; ++j) omega = std::max(omega, std::sqrt(std::abs(fz_[j]) / M));
+      steps = int(std::min(1e6, std::max({0.5 * N_, 1024.0, std::ceil(16.0 * T * omega / (2.0 * pi))})));
     }
-    const double h = T / steps;
-    auto coefficients_at = [&](double t, double& fz, double& fv) {
-      double z = 0, v = 0;
-      eval_series(s.coefficients, w * t, z, v);
-      const ForceSample f = osc_.forces(z, w * v, FrictionPhase::smooth, eps);
-      fz = f.dz / M;
-      fv = f.dv / M;
+    const double h = T / steps, g = std::sqrt(3.0) / 6.0;
+    auto A_at = [&](double t, double A[2][2]) {
+      double z = 0, dz = 0;
+      eval_series(s.coefficients, w * t, z, dz);
+      const ForceSample f = osc_.forces(z, w * dz, FrictionPhase::smooth, eps);
+      A[0][0] = 0.0; A[0][1] = 1.0;
+      A[1][0] = -f.dz / M; A[1][1] = -f.dv / M;
     };
-    // Phi' = A(t) Phi, A = [[0, 1], [-fz, -fv]]; columns propagated together
     double P[2][2] = {{1, 0}, {0, 1}};
-    double fz0, fv0, fzm, fvm, fz1, fv1;
-    coefficients_at(0.0, fz0, fv0);
     for (int i = 0; i < steps; ++i) {
       const double t = i * h;
-      coefficients_at(t + 0.5 * h, fzm, fvm);
-      coefficients_at(t + h, fz1, fv1);
-      for (int c = 0; c < 2; ++c) {
-        const double q = P[0][c], p = P[1][c];
-        const double k1q = p, k1p = -fz0 * q - fv0 * p;
-        const double q2 = q + 0.5 * h * k1q, p2 = p + 0.5 * h * k1p;
-        const double k2q = p2, k2p = -fzm * q2 - fvm * p2;
-        const double q3 = q + 0.5 * h * k2q, p3 = p + 0.5 * h * k2p;
-        const double k3q = p3, k3p = -fzm * q3 - fvm * p3;
-        const double q4 = q + h * k3q, p4 = p + h * k3p;
-        const double k4q = p4, k4p = -fz1 * q4 - fv1 * p4;
-        P[0][c] = q + h / 6.0 * (k1q + 2 * k2q + 2 * k3q + k4q);
-        P[1][c] = p + h / 6.0 * (k1p + 2 * k2p + 2 * k3p + k4p);
-      }
-      fz0 = fz1;
-      fv0 = fv1;
+      double A1[2][2], A2[2][2], O[2][2], E[2][2];
+      A_at(t + (0.5 - g) * h, A1);
+      A_at(t + (0.5 + g) * h, A2);
+      // Omega = h/2 (A1 + A2) + sqrt(3)/12 h^2 [A2, A1]
+      for (int r = 0; r < 2; ++r)
+        for (int c = 0; c < 2; ++c) {
+          const double comm = (A2[r][0] * A1[0][c] + A2[r][1] * A1[1][c]) - (A1[r][0] * A2[0][c] + A1[r][1] * A2[1][c]);
+          O[r][c] = 0.5 * h * (A1[r][c] + A2[r][c]) + std::sqrt(3.0) / 12.0 * h * h * comm;
+        }
+      expm2(O, E);
+      const double p00 = E[0][0] * P[0][0] + E[0][1] * P[1][0], p01 = E[0][0] * P[0][1] + E[0][1] * P[1][1];
+      const double p10 = E[1][0] * P[0][0] + E[1][1] * P[1][0], p11 = E[1][0] * P[0][1] + E[1][1] * P[1][1];
+      P[0][0] = p00; P[0][1] = p01; P[1][0] = p10; P[1][1] = p11;
     }
     const double tr = P[0][0] + P[1][1], det = P[0][0] * P[1][1] - P[0][1] * P[1][0];
     const std::complex<double> root = std::sqrt(std::complex<double>(0.25 * tr * tr - det, 0.0));
@@ -480,7 +490,6 @@ class MultiHarmonicSolver {
     s.stability_computed = true;
   }
 
- private:
   int automatic_samples() const {
     double need = std::max(8.0 * H_, 16.0);
     if (friction_) {
@@ -502,6 +511,56 @@ class MultiHarmonicSolver {
     if (ksin && lsin) return 0.5 * (C(k - l) - C(k + l));
     if (ksin) return l == 0 ? S(k) : 0.5 * (S(k + l) + S(k - l));   // sin k cos l
     return k == 0 ? S(l) : 0.5 * (S(k + l) - S(k - l));             // cos k sin l
+  }
+
+  // z, v and the law forces (total, derivatives, harvested and lost parts) at the AFT samples
+  void sample(const Eigen::VectorXd& x) {
+    const AftBasis& b = *basis_;
+    z_.noalias() = b.E * x;
+    v_.noalias() = b.Ed * x;
+    v_ *= osc_.excitation.w;
+    const double eps = friction_ ? eps_ : 1.0;
+    for (int j = 0; j < N_; ++j) {
+      const ForceSample s = osc_.forces(z_[j], v_[j], FrictionPhase::smooth, eps);
+      f_[j] = s.total;
+      fz_[j] = s.dz;
+      fv_[j] = s.dv;
+      fh_[j] = s.role[int(Power::harvested)];
+      fl_[j] = s.role[int(Power::lost)];
+    }
+  }
+
+  // exp(B) of a 2x2 matrix in closed form: with tau = tr B, q = tau^2/4 - det B,
+  // exp(B) = e^(tau/2) [C I + S (B - tau/2 I)], C = cosh sqrt(q), S = sinh(sqrt(q))/sqrt(q)
+  // (cos/sin for q < 0); e^(tau/2) is folded into cosh/sinh so stiff decay cannot overflow.
+  static void expm2(const double B[2][2], double E[2][2]) {
+    const double half = 0.5 * (B[0][0] + B[1][1]);
+    const double q = half * half - (B[0][0] * B[1][1] - B[0][1] * B[1][0]);
+    double C, S;
+    if (q > 1e-8) {
+      const double r = std::sqrt(q);
+      if (r < 1.0) {  // no cancellation in sinh
+        const double e = std::exp(half);
+        C = e * std::cosh(r);
+        S = e * std::sinh(r) / r;
+      } else {
+        const double ep = std::exp(half + r), em = std::exp(half - r);
+        C = 0.5 * (ep + em);
+        S = 0.5 * (ep - em) / r;
+      }
+    } else if (q < -1e-8) {
+      const double r = std::sqrt(-q), e = std::exp(half);
+      C = e * std::cos(r);
+      S = e * std::sin(r) / r;
+    } else {  // series in q
+      const double e = std::exp(half);
+      C = e * (1.0 + q / 2.0 + q * q / 24.0);
+      S = e * (1.0 + q / 6.0 + q * q / 120.0);
+    }
+    E[0][0] = C + S * (B[0][0] - half);
+    E[0][1] = S * B[0][1];
+    E[1][0] = S * B[1][0];
+    E[1][1] = C + S * (B[1][1] - half);
   }
 
   // z(th) and dz/dth by the angle-addition recurrence
@@ -565,7 +624,7 @@ class MultiHarmonicSolver {
   double eps_ = 1.0;
   double force_scale_ = 1.0;
   std::shared_ptr<const AftBasis> basis_;
-  Eigen::VectorXd z_, v_, f_, fz_, fv_, tmp_, cz_, cv_;
+  Eigen::VectorXd z_, v_, f_, fz_, fv_, fh_, fl_, tmp_, cz_, cv_;
   Eigen::VectorXd R_, Fnl_, Fext_, dR_dw_, dR_dY_, dx_, trial_;
   Eigen::MatrixXd J_;
   Eigen::PartialPivLU<Eigen::MatrixXd> lu_;
