@@ -12,7 +12,7 @@ int main(int argc, char** argv) {
   return run(
       argc, argv,
       "Reproduces the paper (Simeone et al., Nonlinear damping in an energy harvesting device): Tables 3-4 and "
-      "Figures 2-5 by first-harmonic HB and exact time integration side by side, plus where first-harmonic HB "
+      "Figures 2-5 by first-harmonic HB, multi-harmonic HB and exact time integration side by side, plus where first-harmonic HB "
       "is wrong (hb_error.*). Writes CSV and PNG files into DIR.",
       [&](CLI::App& app) {
         app.add_option("--out", out_dir, "output folder (created if missing)")->required();
@@ -20,6 +20,8 @@ int main(int argc, char** argv) {
         app.add_option("--frequency-points", options.frequency_points, "points per frequency curve (Fig 2, 3)")
             ->capture_default_str();
         app.add_option("--level-points", options.level_points, "points per level curve (Fig 4, 5)")
+            ->capture_default_str();
+        app.add_option("--harmonics", options.harmonics, "harmonics H of the multi-harmonic HB curves")
             ->capture_default_str();
       },
       [&]() -> int {

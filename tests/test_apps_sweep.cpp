@@ -53,6 +53,8 @@ TEST_CASE("nlh-sweep: bad flags exit non-zero with one line naming the flag") {
   const Bad cases[] = {
       {model + "--Y 0.2 --Omega 0.5:1.5:5 --method spline", "--method"},
       {model + "--Y 0.2 --Omega 0.5:1.5:5 --method time:tanh=-1", "--method"},
+      {model + "--Y 0.2 --Omega 0.5:1.5:5 --method hb:H=0", "--method"},
+      {model + "--Y 0.2 --Omega 0.5:1.5:5 --method hb:H=x", "--method"},
       {"--mass -1 --stiffness 39 --Y 0.2 --Omega 1", "--mass"},
       {"--mass 1 --effective-mass 0 --stiffness 39 --Y 0.2 --Omega 1", "--effective-mass"},
       {model + "--Y 0.2 --Omega 1.5:0.5:5", "--Omega"},
@@ -83,7 +85,7 @@ TEST_CASE("nlh-sweep: bad flags exit non-zero with one line naming the flag") {
 
 TEST_CASE("nlh-sweep and nlh-level: a good run writes the CSV header and one row per point") {
   const fs::path d = scratch();
-  for (const std::string method : {"hb", "time:exact", "time:tanh=1e-3"}) {
+  for (const std::string method : {"hb", "hb:H=5", "time:exact", "time:tanh=1e-3"}) {
     const fs::path csv = d / "sweep.csv";
     const Run r = run("nlh-sweep", model + "--Y 0.246 --Omega 0.5:1.5:7 --method " + method + " --out " + csv.string());
     INFO(method << ": " << r.err);

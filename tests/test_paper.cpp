@@ -158,3 +158,30 @@ TEST_CASE("calibration rejects inputs no model can meet, naming them") {
   p = Section2Parameters{};
   CHECK_THROWS_WITH(calibrate(p, {1.5, 1.5}), Catch::Contains("c1_polynomial"));
 }
+
+TEST_CASE("multi-harmonic HB (H = 5) is far closer to exact time integration than first-harmonic HB where they differ") {
+  const Section2Parameters p;
+  const SixModels t = calibrate(p, exact_inputs(p));
+  struct Case {
+    int model;
+    double Omega;
+  };
+  // cubic damping below resonance (harmonic distortion); friction at Omega = 0.5 (stick-slip). Where the
+  // first-harmonic error is only ~1% (Cub + Coulomb, Omega 0.7) the tanh regularisation (eps = 1% of the
+  // velocity scale) limits H = 5 to ~0.5%, so those cases are not asked for a factor 5.
+  for (const Case c : {Case{1, 0.9}, Case{3, 0.5}, Case{4, 0.5}}) {
+    const PaperOscillator osc = oscillator(p, t[std::size_t(c.model)], c.Omega * p.wn, p.Ymax);
+    const SteadyState exact = exact_steady_state(osc);
+    const double fh = std::abs(solve_first_harmonic(osc).Z - exact.Z) / exact.Z;
+    MultiHarmonicOptions o;
+    o.harmonics = 5;
+    const PeriodicSolution mh = solve_multi_harmonic(osc, o);
+    REQUIRE(mh.converged);
+    const double err = std::abs(mh.Z - exact.Z) / exact.Z;
+    INFO(t[std::size_t(c.model)].name() << " Omega " << c.Omega << ": first-harmonic error " << fh
+                                         << ", H = 5 error " << err);
+    CHECK(fh > 1e-3);
+    CHECK(err < 0.2 * fh);
+    CHECK(mh.stable);
+  }
+}

@@ -32,13 +32,15 @@ namespace nlh::app {
 struct PaperOptions {
   unsigned threads = default_threads();
   int frequency_points = 146;  // Omega grid of Fig 2/3 (0.1 .. 3.0)
-  int level_points = 100;      // Y grid of Fig 4/5 (Ymax/100 .. Ymax)
+  int level_points = 100;      // Y grid of Fig 4/5 (Ymax/100 .. Ymax), refined near the friction thresholds
+  int harmonics = 5;           // H of the multi-harmonic HB curves
   double Omega_min = 0.1, Omega_max = 3.0;
   SweepAccuracy accuracy{1e-7, 1e-6};  // time integration: Z to ~3e-6 relative, ample for plots and the error table
   void validate() const {
     if (threads < 1) throw InputError("--threads: must be >= 1");
     if (frequency_points < 2) throw InputError("--frequency-points: must be >= 2");
     if (level_points < 2) throw InputError("--level-points: must be >= 2");
+    if (harmonics < 1 || harmonics > 1000) throw InputError("--harmonics: must be from 1 to 1000");
   }
 };
 
@@ -169,8 +171,9 @@ inline void run_section2(const std::filesystem::path& dir, const PaperOptions& o
   runs.push_back({"hb", "first-harmonic HB", parse_method("", "hb"), "lines lw 2", {}});
   runs.push_back({"time", "time integration (exact stick-slip)", parse_method("", "time:exact"),
                   "points pt 6 ps 0.6", {}});
-  const std::vector<std::string> short_labels = {"HB", "time (exact)"};
-  // Multi-harmonic HB joins here as a third method once available.
+  const std::string H = std::to_string(opt.harmonics);
+  runs.push_back({"mhb" + H, "multi-harmonic HB (H = " + H + ")", parse_method("", "hb:H=" + H), "lines dt 2 lw 2", {}});
+  const std::vector<std::string> short_labels = {"HB", "time (exact)", "HB, H = " + H};
 
   std::vector<double> seconds;
   for (MethodRun& run : runs) {
@@ -250,12 +253,17 @@ inline void run_section2(const std::filesystem::path& dir, const PaperOptions& o
   // ---- where first-harmonic HB is wrong ----
   const MethodRun& hb = runs[0];
   const MethodRun& exact = runs[1];
+  const MethodRun& mhb = runs[2];
   {
     std::vector<std::string> columns = {"Omega", "Y_m"};
     for (const paper::Model& m : models) {
       columns.push_back("Z_rel_error_" + m.key());
       columns.push_back("P_rel_error_" + m.key());
       columns.push_back("stick_fraction_exact_" + m.key());
+      // amplitudes too: where the exact motion is at rest a relative error of tanh HB is undefined
+      columns.push_back("Z_m_exact_" + m.key());
+      columns.push_back("Z_m_hb_" + m.key());
+      columns.push_back("Z_m_" + mhb.key + "_" + m.key());
     }
     std::ostringstream text;
     CsvWriter csv(text, columns);
@@ -270,6 +278,10 @@ inline void run_section2(const std::filesystem::path& dir, const PaperOptions& o
           row.push_back(relative_error(a.Z, e.Z));
           row.push_back(relative_error(a.P_harvest, e.P_harvest));
           row.push_back(e.stick_fraction);
+          const SweepPoint& h = level ? mhb.models[i].level[r] : mhb.models[i].frequency[r];
+          row.push_back(e.Z);
+          row.push_back(a.Z);
+          row.push_back(h.Z);
         }
         csv.row(row);
       }
@@ -323,7 +335,8 @@ inline void run_section2(const std::filesystem::path& dir, const PaperOptions& o
   std::ostringstream md;
   md << "HB = first-harmonic harmonic balance (the paper's eq. 5); exact = time integration with exact stick-slip. "
         "Signed relative error of HB in Z and in the average harvested power P; -100% means HB predicts no motion "
-        "where the exact motion sticks and slips.\n\n";
+        "where the exact motion sticks and slips. 'H = " + H + " Z': the same for multi-harmonic HB with " + H +
+        " harmonics (friction as tanh), for comparison.\n\n";
   for (int level = 0; level < 2; ++level) {
     std::vector<std::pair<double, double>> wY;
     if (level) for (double y : table_Ys) wY.emplace_back(p.wn, y);
@@ -332,31 +345,36 @@ inline void run_section2(const std::filesystem::path& dir, const PaperOptions& o
                        " m, HB threshold 4 fs/pi at Y = " + fixed(Yhb, 4) + " m:\n\n"
                  : "Over Omega at Y = Ymax = 0.246 m:\n\n");
     md << (level ? "| Y [m] |" : "| Omega |");
-    for (int i = 3; i < 6; ++i) md << " " << models[std::size_t(i)].name() << ": Z | P | stick |";
+    for (int i = 3; i < 6; ++i) md << " " << models[std::size_t(i)].name() << ": Z | P | H = " << H << " Z | stick |";
     md << "\n|---|";
-    for (int i = 3; i < 6; ++i) md << "---|---|---|";
+    for (int i = 3; i < 6; ++i) md << "---|---|---|---|";
     md << "\n";
-    std::vector<std::vector<SweepPoint>> a(6), e(6);
+    std::vector<std::vector<SweepPoint>> a(6), e(6), h(6);
     for (int i = 3; i < 6; ++i) {
       const SweepOscillator base = oscillator_of(p, models[std::size_t(i)]);
       a[std::size_t(i)] = run_sweep(base, wY, hb.method, opt.threads, opt.accuracy, "hb error table");
       e[std::size_t(i)] = run_sweep(base, wY, exact.method, opt.threads, opt.accuracy, "hb error table");
+      h[std::size_t(i)] = run_sweep(base, wY, mhb.method, opt.threads, opt.accuracy, "hb error table");
     }
     for (std::size_t r = 0; r < wY.size(); ++r) {
       md << "| " << (level ? fixed(wY[r].second, 4) : fixed(wY[r].first / p.wn, 1)) << " |";
       for (std::size_t i = 3; i < 6; ++i) {
-        if (a[i][r].Z == 0.0 && e[i][r].Z == 0.0) {
-          md << " rest | rest | 1.00 |";  // both at rest: no error to speak of
+        if (e[i][r].Z == 0.0) {
+          // exact motion at rest: first-harmonic HB is at rest too below its higher threshold;
+          // tanh friction cannot hold the mass exactly, so multi-harmonic HB creeps
+          md << " rest | rest | creeps " << std::setprecision(1) << std::scientific << h[i][r].Z << std::fixed
+             << " m | 1.00 |";
           continue;
         }
         md << " " << percent(relative_error(a[i][r].Z, e[i][r].Z)) << " | "
            << percent(relative_error(a[i][r].P_harvest, e[i][r].P_harvest)) << " | "
-           << fixed(e[i][r].stick_fraction, 2) << " |";
+           << percent(relative_error(h[i][r].Z, e[i][r].Z)) << " | " << fixed(e[i][r].stick_fraction, 2) << " |";
       }
       md << "\n";
     }
   }
-  md << "\n('stick' = fraction of the period the exact motion spends stuck; 'rest' = HB and exact both at rest.)\n";
+  md << "\n('stick' = fraction of the period the exact motion spends stuck; 'rest' = first-harmonic HB and the "
+        "exact motion both at rest.)\n";
   write_file_atomically(dir / "hb_error.md", md.str());
   out << "\n## Where first-harmonic HB is wrong (hb_error.csv, hb_error.png)\n\n" << md.str();
 

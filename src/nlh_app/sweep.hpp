@@ -1,7 +1,10 @@
 // Sweeps of periodic steady states for nlh-sweep, nlh-level and nlh-paper:
 // a model built from the common flags, one method per sweep (first-harmonic HB,
-// or time integration with exact or tanh-regularised friction), points run in
-// parallel with results in input order, CSV out.
+// multi-harmonic HB, or time integration with exact or tanh-regularised friction), points run in
+// parallel with results in input order, CSV out. Multi-harmonic HB is solved per
+// point from the first-harmonic guess (natural-parameter, no continuation), so on a
+// multi-valued (Duffing fold) response it gives one branch; use the library's
+// continue_in_frequency to follow folds.
 //
 // The flags pick the composition at run time while the library's Oscillator is
 // typed at compile time, so every sweep uses ONE oscillator type that covers all
@@ -21,6 +24,7 @@
 #include <utility>
 #include <vector>
 
+#include <nlharvest/harmonic_balance/multi_harmonic.hpp>
 #include <nlharvest/nlharvest.hpp>
 
 #include "atomic_file.hpp"
@@ -110,16 +114,28 @@ inline double natural_frequency(const SweepOscillator& osc) {
 
 /// How a steady state is computed.
 struct Method {
-  enum Kind { first_harmonic, time_integration } kind = first_harmonic;
+  enum Kind { first_harmonic, multi_harmonic, time_integration } kind = first_harmonic;
   FrictionTreatment friction = FrictionTreatment::exact_stick_slip();  // time integration only
+  MultiHarmonicOptions harmonic{};                                     // multi-harmonic HB only
   std::string text = "hb";
 };
 
-/// "hb" | "time:exact" | "time:tanh=<eps>".
+/// "hb" | "hb:H=<n>" | "time:exact" | "time:tanh=<eps>".
 inline Method parse_method(const std::string& flag, const std::string& text) {
   Method m;
   m.text = text;
   if (text == "hb") return m;
+  const std::string mh = "hb:H=";
+  if (text.compare(0, mh.size(), mh) == 0) {
+    const std::string s = text.substr(mh.size());
+    char* end = nullptr;
+    const long H = std::strtol(s.c_str(), &end, 10);
+    if (s.empty() || end != s.c_str() + s.size() || H < 1 || H > 1000)
+      throw InputError(flag + ": the harmonic count H must be an integer from 1 to 1000, got '" + s + "'");
+    m.kind = Method::multi_harmonic;
+    m.harmonic.harmonics = int(H);
+    return m;
+  }
   m.kind = Method::time_integration;
   if (text == "time:exact") return m;
   const std::string tanh = "time:tanh=";
@@ -132,7 +148,8 @@ inline Method parse_method(const std::string& flag, const std::string& text) {
     m.friction = FrictionTreatment::tanh(eps);
     return m;
   }
-  throw InputError(flag + ": unknown method '" + text + "' (expected hb, time:exact or time:tanh=<eps>)");
+  throw InputError(flag + ": unknown method '" + text +
+                   "' (expected hb, hb:H=<n>, time:exact or time:tanh=<eps>)");
 }
 
 /// Time-integration accuracy of sweeps.
@@ -147,9 +164,10 @@ struct SweepPoint {
   double Z = 0;               // m, half peak-to-peak (HB: the harmonic amplitude)
   double Z1 = 0;              // m, first-harmonic amplitude
   double P_harvest = 0, P_loss = 0;  // W
-  double stick_fraction = 0;  // of the period spent stuck (HB: 0 when moving, 1 when not)
+  double stick_fraction = 0;  // of the period spent stuck (first-harmonic HB: 0 when moving, 1 when not;
+                              // multi-harmonic HB: -1, its tanh friction never sticks exactly)
   int moving = 0;             // 1 if the mass moves
-  int stable = -1;            // 1 stable, 0 unstable, -1 not determined (first-harmonic HB)
+  int stable = -1;            // 1 stable, 0 unstable (Floquet), -1 not determined (first-harmonic HB)
   int periods = 0;            // periods integrated (time integration)
 };
 
@@ -172,6 +190,34 @@ inline SweepPoint first_harmonic_point(const SweepOscillator& osc) {
   p.P_harvest = hp.harvested;
   p.P_loss = hp.lost;
   p.stick_fraction = fh.moving ? 0.0 : 1.0;
+  return p;
+}
+
+/// Multi-harmonic HB from the first-harmonic guess, independently per point (so results do
+/// not depend on the thread count or shard). When Newton fails near a friction threshold the
+/// tanh velocity scale is widened (x4, twice) before giving up with the solver's message.
+inline SweepPoint multi_harmonic_point(const SweepOscillator& osc, const MultiHarmonicOptions& options) {
+  MultiHarmonicOptions o = options;
+  PeriodicSolution s;
+  for (int attempt = 0;; ++attempt) {
+    try {
+      s = solve_multi_harmonic(osc, o);
+      break;
+    } catch (const HarmonicBalanceError&) {
+      if (attempt == 2 || o.eps > 0) throw;
+      o.eps_relative *= 4.0;
+    }
+  }
+  SweepPoint p;
+  p.w = osc.excitation.w;
+  p.Y = osc.excitation.Y;
+  p.Z = s.Z;
+  p.Z1 = s.Z1;
+  p.P_harvest = s.P_harvest;
+  p.P_loss = s.P_loss;
+  p.stick_fraction = -1.0;
+  p.moving = s.Z > 0.0;
+  p.stable = s.stability_computed ? int(s.stable) : -1;
   return p;
 }
 
@@ -222,6 +268,13 @@ inline std::vector<SweepPoint> run_sweep(const SweepOscillator& base, const std:
     out = parallel_map<SweepPoint>(
         wY.size(), threads, [] { return 0; },
         [&](int, std::size_t i) { return first_harmonic_point(at(base, wY[i].first, wY[i].second)); }, label);
+  } else if (method.kind == Method::multi_harmonic) {
+    out = parallel_map<SweepPoint>(
+        wY.size(), threads, [] { return 0; },
+        [&](int, std::size_t i) {
+          return multi_harmonic_point(at(base, wY[i].first, wY[i].second), method.harmonic);
+        },
+        label);
   } else {
     out = parallel_map<SweepPoint>(
         wY.size(), threads, [&] { return std::make_unique<TimeSweepWorker>(base, method, acc); },
@@ -294,8 +347,9 @@ inline int sweep_main(int argc, char** argv, bool over_frequency) {
               ->required();
         }
         app.add_option("--method", method_text,
-                       "hb (first-harmonic balance) | time:exact (time integration, exact stick-slip) | "
-                       "time:tanh=<eps> (sgn(v) -> tanh(v/eps), eps in m/s)")
+                       "hb (first-harmonic balance) | hb:H=<n> (multi-harmonic balance with n harmonics, AFT, "
+                       "friction as tanh with eps = 1% of the velocity scale, Floquet stability) | time:exact "
+                       "(time integration, exact stick-slip) | time:tanh=<eps> (sgn(v) -> tanh(v/eps), eps in m/s)")
             ->capture_default_str();
         app.add_option("--out", out_path, "CSV file (written atomically); stdout without it");
         app.add_option("--threads", threads, "worker threads (default: all cores)");
