@@ -118,8 +118,9 @@ inline void csv_file(RigOutputs& out, const std::filesystem::path& path, const s
 }
 }  // namespace rig_detail
 
-/// Writes fig8.csv, fig9.csv, fig10a.csv, fig10b.csv, fig11.csv, load_tuning.csv (+ a PNG
-/// each), fit.csv if a transmissibility fit was asked, and rig.json into `dir`.
+/// Writes fig8.csv, fig9.csv, fig10a.csv, fig10b.csv, fig11.csv, load_tuning.csv, fit.csv if a
+/// transmissibility fit was asked (+ a PNG each unless opt.plots is false), and rig.json into `dir`.
+/// With a fit, the figures use the fitted c'm (and fs): the paper's workflow.
 inline RigOutputs write_rig_outputs(const std::filesystem::path& dir, const rig::RigConstants& constants,
                                     const RigFigureOptions& opt = {}) {
   using namespace rig;
@@ -149,6 +150,23 @@ inline RigOutputs write_rig_outputs(const std::filesystem::path& dir, const rig:
                          {"figure: fit of c'm to the open-circuit transmissibility " + *opt.transmissibility_file,
                           "cm_prime_N_s_per_m: " + fmt("%.6g", out.fit->cm_prime().value)},
                          {"f_hz", "Y_m", "Z_measured_m", "Z_model_m", "Z_over_Y_measured", "Z_over_Y_model"}, rows);
+    if (opt.plots) {
+      Series meas{"measured", {}, {}, "points pt 7 ps 0.8 lc rgb 'black'"};
+      Series model{"fitted model (exact stick-slip)", {}, {}, "points pt 6 ps 1.4 lc rgb 'red'"};
+      for (const auto& row : rows) {
+        meas.x.push_back(row[0]);
+        meas.y.push_back(row[4]);
+        model.x.push_back(row[0]);
+        model.y.push_back(row[5]);
+      }
+      plot_png(dir / "fit.png",
+               // '' is a literal quote inside plot_png's single-quoted gnuplot title
+               {Panel{"open-circuit transmissibility fit: c''m = " + fmt("%.4g", out.fit->cm_prime().value) + " +- " +
+                          fmt("%.2g", out.fit->cm_prime().standard_error) + " N s/m",
+                      "frequency f [Hz]", "|Z/Y|", {meas, model}, false, false, "set key top left"}},
+               800, 520);
+      out.files.push_back(dir / "fit.png");
+    }
   }
   const RigConstants& r = out.rig;
   out.derived = derive(r);
