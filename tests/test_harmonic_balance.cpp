@@ -188,6 +188,21 @@ TEST_CASE("Coulomb friction, stick-slip: HB converges to time integration as H g
   CHECK(std::abs(hb.back().Z - exact.Z) < 0.3 * std::abs(fh.Z - exact.Z));
 }
 
+TEST_CASE("below the first-harmonic threshold, where the mass still slips, HB finds the motion") {
+  // cubic + Coulomb at resonance, m w^2 Y = 1.24 N: above fs = 1 N (stick-slip) but below 4 fs / pi
+  Oscillator osc(m1, Forces(CubicViscous{0.046}, CoulombFriction{1.0}), LinearSpring{k1},
+                 HarmonicBase{0.0315085, wn, 0.0});
+  REQUIRE_FALSE(solve_first_harmonic(osc).moving);
+  MultiHarmonicOptions o;
+  o.harmonics = 15;
+  const PeriodicSolution s = solve_multi_harmonic(osc, o);  // needs the eps homotopy from the zero guess
+  const SteadyState t = steady_state(osc, accurate(FrictionTreatment::tanh(s.eps)));
+  CHECK(s.Z > 0.0);
+  CHECK(std::abs(s.Z - t.Z) < 0.15 * t.Z);
+  WARN("below the first-harmonic threshold: HB (H = 15) Z = " << s.Z << " m, time integration (tanh, same eps) "
+       << t.Z << " m");
+}
+
 TEST_CASE("cubic stiffness: HB converges fast to time integration as H grows") {
   Oscillator osc(m1, LinearViscous{1.0}, Forces(LinearSpring{k1}, CubicSpring{400.0}), HarmonicBase{0.1, 0.4 * wn, 0.0});
   const SteadyState t = steady_state(osc, accurate());

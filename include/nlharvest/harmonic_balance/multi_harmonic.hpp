@@ -109,7 +109,7 @@ struct PeriodicSolution {
   double P_loss = 0.0;           // W, average power of the lost laws
   double P_in = 0.0;             // W, average power put in by the base
   bool converged = false;
-  int iterations = 0;            // Newton iterations
+  int iterations = 0;            // Newton iterations (of the last eps stage when an eps homotopy was needed)
   double residual_norm = 0.0;    // |R| / force scale at the end
   // stability (when computed)
   bool stability_computed = false;
@@ -347,14 +347,41 @@ class MultiHarmonicSolver {
 
   /// Full solve at the current (w, Y): eps from the options (automatic: from the
   /// first-harmonic velocity here), Newton from `guess`, derived quantities, stability.
+  /// With set-valued laws a failed Newton is retried by homotopy in eps: solve
+  /// with a 3^6 times wider tanh (smooth, easy), then narrow it by factors of 3
+  /// back to the asked eps, each stage started from the previous solution.
   PeriodicSolution solve(const Eigen::VectorXd& guess) {
-    if (friction_) eps_ = automatic_eps();
-    return newton(fit_guess(guess));
+    const Eigen::VectorXd x0 = fit_guess(guess);
+    if (!friction_) return newton(x0);
+    const double target = automatic_eps();
+    eps_ = target;
+    try {
+      return newton(x0);
+    } catch (const HarmonicBalanceError&) {
+      Eigen::VectorXd x = x0;
+      for (int k = 6; k >= 1; --k) {
+        eps_ = target * std::pow(3.0, k);
+        try {
+          x = newton_coefficients(x);
+        } catch (const HarmonicBalanceError&) {
+          if (k == 6) x = x0;  // a very wide tanh failed too: keep trying from the guess
+        }
+      }
+      eps_ = target;
+      return newton(x);  // throws with the final stage's message
+    }
   }
   PeriodicSolution solve() { return solve(first_harmonic_guess()); }
 
   /// Damped Newton at the current (w, Y) and eps. Throws HarmonicBalanceError.
   PeriodicSolution newton(Eigen::VectorXd x) {
+    int iterations = 0;
+    x = newton_coefficients(std::move(x), &iterations);
+    return describe(x, iterations, R_.norm() / force_scale_);
+  }
+
+  /// Newton's converged coefficients only (no derived quantities, no stability).
+  Eigen::VectorXd newton_coefficients(Eigen::VectorXd x, int* iterations = nullptr) {
     int it = 0;
     evaluate(x, true);
     double rnorm = R_.norm();
@@ -389,7 +416,8 @@ class MultiHarmonicSolver {
       }
       rnorm = R_.norm();
     }
-    return describe(x, it, rnorm / force_scale_);
+    if (iterations) *iterations = it;
+    return x;
   }
 
   /// Derived quantities of a converged x (at the current excitation and eps), stability if asked.
