@@ -1,0 +1,147 @@
+// Residual diagnosis: how far the model is from the noise floor, and what the
+// force residual e = drive - M a - sum f(z, v) looks like - its harmonic
+// content at each record's excitation frequency (odd harmonics: symmetric
+// nonlinearities such as cubic stiffness or damping; even ones and a mean:
+// asymmetry such as a force offset), how the equivalent linear stiffness and
+// damping change with amplitude across records, and where in the cycle it
+// concentrates (near velocity reversals: friction; near displacement extremes:
+// stiffening, end stops).
+#pragma once
+#include <Eigen/Dense>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "dataset.hpp"
+#include "model.hpp"
+#include "output_error.hpp"
+
+namespace nlh {
+
+struct RecordDiagnosis {
+  std::string record;
+  double frequency_hz = 0, amplitude_m = 0;          // excitation frequency, half peak-to-peak of z (steady part)
+  double k_eq = 0, c_eq = 0;                         // N/m, N s/m: first-harmonic fit of drive - M a
+  double harmonic_N[6] = {0, 0, 0, 0, 0, 0};         // force residual amplitude at 0..5 times the frequency
+  double odd_N = 0, even_N = 0;                      // sqrt(h3^2 + h5^2), sqrt(h0^2 + h2^2 + h4^2)
+  double output_residual_rms_m = 0;                  // rms(z_sim - z), whole record
+  double noise_m = 0;                                // z noise floor estimate
+};
+
+struct Diagnosis {
+  double noise_floor_m = 0;              // rms over records of the z sensor noise estimate
+  double output_residual_rms_m = 0;      // training rms(z_sim - z)
+  double residual_to_noise = 0;          // the two above, divided
+  double force_residual_rms_N = 0;       // equation-error residual, training, steady parts
+  double odd_fraction = std::numeric_limits<double>::quiet_NaN();   // odd / (odd + even) harmonic energy, pooled
+  double reversal_concentration = 0;     // residual energy share / time share where |v| < 0.1 max|v|
+  double extreme_concentration = 0;      // ... where |z - mean| > 0.8 max|z - mean|
+  double k_eq_change_percent = std::numeric_limits<double>::quiet_NaN();   // smallest -> largest amplitude
+  double c_eq_change_percent = std::numeric_limits<double>::quiet_NaN();
+  std::vector<RecordDiagnosis> records;
+};
+
+/// Diagnoses `model` on `segments` (the training ones by default); `ev` is its evaluation on the data set.
+template <class Model>
+Diagnosis diagnose(const Model& model, const DataSet& d, const Evaluation& ev, const std::vector<Segment>* segments = nullptr) {
+  const std::vector<Segment>& segs = segments ? *segments : d.train;
+  Diagnosis g;
+  g.noise_floor_m = d.noise_floor();
+  {
+    double ss = 0, n = 0;
+    for (const Segment& s : segs)
+      for (std::size_t i = s.begin; i < s.end; ++i) ss += std::pow(ev.simulated[s.record].z[i] - d.records[s.record].z[i], 2), n += 1;
+    g.output_residual_rms_m = n > 0 ? std::sqrt(ss / n) : 0.0;
+  }
+  g.residual_to_noise = g.noise_floor_m > 0 ? g.output_residual_rms_m / g.noise_floor_m : 0.0;
+  double e_all = 0, n_all = 0, e_rev = 0, n_rev = 0, e_ext = 0, n_ext = 0, odd2 = 0, even2 = 0;
+  for (const Segment& s : segs) {
+    const Record& rec = d.records[s.record];
+    const PreparedRecord& p = d.prepared[s.record];
+    RecordDiagnosis rd;
+    rd.record = rec.name;
+    rd.frequency_hz = p.f0;
+    rd.noise_m = p.noise_z;
+    {
+      double ss = 0;
+      const auto& sim = ev.simulated[s.record];
+      for (std::size_t i = 0; i < rec.t.size(); ++i) ss += std::pow(sim.z[i] - rec.z[i], 2);
+      rd.output_residual_rms_m = std::sqrt(ss / double(rec.t.size()));
+    }
+    // steady part: the second half of the segment, a whole number of periods when periodic
+    const std::size_t hi0 = std::min(s.end, p.z.size() - p.edge);
+    std::size_t lo = std::max(p.edge, s.begin + (s.end - s.begin) / 2);
+    if (hi0 <= lo + 8) continue;
+    const double T = 1.0 / p.f0;
+    const double span = rec.t[hi0 - 1] - rec.t[lo];
+    std::size_t hi = hi0;
+    if (span > T) {
+      const double whole = std::floor(span / T) * T;
+      while (hi > lo + 8 && rec.t[hi - 1] - rec.t[lo] > whole) --hi;
+    }
+    const std::size_t n = hi - lo;
+    double zmin = 1e300, zmax = -1e300, vmax = 0, zmean = 0;
+    for (std::size_t i = lo; i < hi; ++i) {
+      zmin = std::min(zmin, p.z[i]);
+      zmax = std::max(zmax, p.z[i]);
+      vmax = std::max(vmax, std::abs(p.v[i]));
+      zmean += p.z[i];
+    }
+    zmean /= double(n);
+    rd.amplitude_m = 0.5 * (zmax - zmin);
+    const double zhalf = std::max(zmax - zmean, zmean - zmin);
+    Eigen::MatrixXd A(Eigen::Index(n), 3);
+    Eigen::VectorXd b = Eigen::VectorXd::Zero(Eigen::Index(n));
+    const double w = 2 * pi * p.f0;
+    std::vector<double> cs(6, 0.0), sn(6, 0.0);
+    for (std::size_t i = lo; i < hi; ++i) {
+      const Eigen::Index k = Eigen::Index(i - lo);
+      const double drive = drive_force(d, s.record, i);
+      A(k, 0) = p.z[i];
+      A(k, 1) = p.v[i];
+      A(k, 2) = 1.0;
+      b[k] = drive - model.M * p.a[i];
+      const double e = b[k] - model.total_force(p.z[i], p.v[i]);
+      for (int h = 0; h < 6; ++h) {
+        cs[std::size_t(h)] += e * std::cos(h * w * rec.t[i]);
+        sn[std::size_t(h)] += e * std::sin(h * w * rec.t[i]);
+      }
+      const bool reversal = std::abs(p.v[i]) < 0.1 * vmax, extreme = std::abs(p.z[i] - zmean) > 0.8 * zhalf;
+      e_all += e * e; n_all += 1;
+      if (reversal) e_rev += e * e, n_rev += 1;
+      if (extreme) e_ext += e * e, n_ext += 1;
+    }
+    const Eigen::Vector3d x = A.colPivHouseholderQr().solve(b);
+    rd.k_eq = x[0];
+    rd.c_eq = x[1];
+    for (int h = 0; h < 6; ++h)
+      rd.harmonic_N[h] = (h == 0 ? 1.0 : 2.0) * std::hypot(cs[std::size_t(h)], sn[std::size_t(h)]) / double(n);
+    rd.harmonic_N[0] = std::abs(cs[0]) / double(n);
+    rd.odd_N = std::hypot(rd.harmonic_N[3], rd.harmonic_N[5]);
+    rd.even_N = std::sqrt(rd.harmonic_N[0] * rd.harmonic_N[0] + rd.harmonic_N[2] * rd.harmonic_N[2] +
+                          rd.harmonic_N[4] * rd.harmonic_N[4]);
+    odd2 += rd.odd_N * rd.odd_N;
+    even2 += rd.even_N * rd.even_N;
+    g.records.push_back(rd);
+  }
+  g.force_residual_rms_N = n_all > 0 ? std::sqrt(e_all / n_all) : 0.0;
+  if (odd2 + even2 > 0) g.odd_fraction = odd2 / (odd2 + even2);
+  if (e_all > 0 && n_rev > 0) g.reversal_concentration = (e_rev / e_all) / (n_rev / n_all);
+  if (e_all > 0 && n_ext > 0) g.extreme_concentration = (e_ext / e_all) / (n_ext / n_all);
+  if (g.records.size() >= 2) {
+    auto lo = std::min_element(g.records.begin(), g.records.end(),
+                               [](const auto& a, const auto& b) { return a.amplitude_m < b.amplitude_m; });
+    auto hi = std::max_element(g.records.begin(), g.records.end(),
+                               [](const auto& a, const auto& b) { return a.amplitude_m < b.amplitude_m; });
+    if (hi->amplitude_m > 1.2 * lo->amplitude_m) {
+      if (lo->k_eq != 0) g.k_eq_change_percent = 100 * (hi->k_eq - lo->k_eq) / std::abs(lo->k_eq);
+      if (lo->c_eq != 0) g.c_eq_change_percent = 100 * (hi->c_eq - lo->c_eq) / std::abs(lo->c_eq);
+    }
+  }
+  return g;
+}
+
+}  // namespace nlh

@@ -1,0 +1,256 @@
+// Equation error (inverse dynamics): on the filtered signals, the force residual
+//   e = drive - M a - sum_laws f(z, v)        (drive = -m a_base, or the force)
+// Cheap (no simulation), so it gives initial values and screens candidates.
+// Most parameters enter linearly; the few that do not (Stribeck velocity,
+// end-stop gap) are handled by the same bounded Levenberg-Marquardt from a few
+// data-scaled starts. The Jacobian is by differences on the owning law only,
+// which is exact for parameters that enter linearly.
+#pragma once
+#include <Eigen/Dense>
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include "dataset.hpp"
+#include "least_squares.hpp"
+#include "model.hpp"
+
+namespace nlh {
+
+/// Samples used by the equation error: a decimated subset of segments, edges skipped.
+struct EquationErrorData {
+  struct Sample {
+    std::size_t record, index;
+    double z, v, a, drive, weight;
+  };
+  std::vector<Sample> samples;
+};
+
+/// Drive force at sample i of record r: -m a_base (base-driven) or the force (force-driven), filtered.
+inline double drive_force(const DataSet& d, std::size_t r, std::size_t i) {
+  const double e = d.prepared[r].excitation[i];
+  return d.drive == Drive::base_acceleration ? -d.m * e : e;
+}
+
+/// Each record weighs equally: its residual is divided by the rms of its drive force.
+/// Samples whose filtered speed is within 3 noise standard deviations of zero are
+/// left out: there the mass may be stuck, and a set-valued friction force is then
+/// whatever holds it, not what its law gives while sliding.
+inline EquationErrorData equation_error_data(const DataSet& d, const std::vector<Segment>& segments,
+                                             std::size_t max_samples = 40000) {
+  EquationErrorData out;
+  std::size_t total = 0;
+  for (const Segment& s : segments) total += s.end - s.begin;
+  const std::size_t stride = std::max<std::size_t>(1, total / std::max<std::size_t>(1, max_samples));
+  for (const Segment& s : segments) {
+    const PreparedRecord& p = d.prepared[s.record];
+    const std::size_t lo = std::max(s.begin, p.edge), hi = std::min(s.end, p.z.size() - p.edge);
+    if (hi <= lo) continue;
+    double rms = 0;
+    std::size_t count = 0;
+    for (std::size_t i = lo; i < hi; i += stride) rms += std::pow(drive_force(d, s.record, i), 2), ++count;
+    rms = std::sqrt(rms / double(std::max<std::size_t>(count, 1)));
+    const double w = rms > 0 ? 1.0 / (rms * std::sqrt(double(count))) : 0.0;
+    for (std::size_t i = lo; i < hi; i += stride)
+      if (std::abs(p.v[i]) > 3.0 * p.noise_v)
+        out.samples.push_back({s.record, i, p.z[i], p.v[i], p.a[i], drive_force(d, s.record, i), w});
+  }
+  return out;
+}
+
+/// Unweighted force residual e_i = drive - M a - sum f of the model at every sample.
+template <class Model>
+Eigen::VectorXd force_residual(const Model& model, const EquationErrorData& data) {
+  Eigen::VectorXd e(Eigen::Index(data.samples.size()));
+  for (std::size_t i = 0; i < data.samples.size(); ++i) {
+    const auto& s = data.samples[i];
+    e[Eigen::Index(i)] = s.drive - model.M * s.a - model.total_force(s.z, s.v);
+  }
+  return e;
+}
+
+/// Force of law `law` (even if inactive) at every sample.
+template <class Model>
+Eigen::VectorXd law_force_column(const Model& model, std::size_t law, const EquationErrorData& data) {
+  Eigen::VectorXd f(Eigen::Index(data.samples.size()));
+  for (std::size_t i = 0; i < data.samples.size(); ++i) {
+    const auto& s = data.samples[i];
+    f[Eigen::Index(i)] = model.law_force(law, s.z, s.v);
+  }
+  return f;
+}
+
+/// Which parameters a fit may vary (indices into Model::parameters()).
+template <class Model>
+std::vector<std::size_t> free_parameters(const Model& model, const std::vector<std::size_t>& pinned = {}) {
+  std::vector<std::size_t> out;
+  const auto ps = model.parameters();
+  for (std::size_t j = 0; j < ps.size(); ++j) {
+    if (ps[j].law >= 0 && !model.active(std::size_t(ps[j].law))) continue;
+    if (std::find(pinned.begin(), pinned.end(), j) != pinned.end()) continue;
+    out.push_back(j);
+  }
+  return out;
+}
+
+/// Weighted equation-error residual and its Jacobian in the free parameters.
+template <class Model>
+struct EquationErrorProblem {
+  Model base;
+  const EquationErrorData* data;
+  std::vector<std::size_t> free;
+  std::vector<ModelParameter> info;
+
+  Model with(const Eigen::VectorXd& q) const {
+    Model m = base;
+    auto p = m.values();
+    for (std::size_t k = 0; k < free.size(); ++k) p[free[k]] = q[Eigen::Index(k)];
+    m.set_values(p);
+    return m;
+  }
+  Eigen::VectorXd start() const {
+    const auto p = base.values();
+    Eigen::VectorXd q(Eigen::Index(free.size()));
+    for (std::size_t k = 0; k < free.size(); ++k) q[Eigen::Index(k)] = p[free[k]];
+    return q;
+  }
+  void residual(const Eigen::VectorXd& q, Eigen::VectorXd& r) const {
+    const Model m = with(q);
+    r = force_residual(m, *data);
+    for (std::size_t i = 0; i < data->samples.size(); ++i) r[Eigen::Index(i)] *= data->samples[i].weight;
+  }
+  void jacobian(const Eigen::VectorXd& q, const Eigen::VectorXd&, Eigen::MatrixXd& J) const {
+    const std::size_t N = data->samples.size();
+    J.resize(Eigen::Index(N), Eigen::Index(free.size()));
+    const Model m0 = with(q);
+    for (std::size_t k = 0; k < free.size(); ++k) {
+      const ModelParameter& par = info[free[k]];
+      if (par.law < 0) {  // M: d e / d M = -a
+        for (std::size_t i = 0; i < N; ++i) J(Eigen::Index(i), Eigen::Index(k)) = -data->samples[i].a * data->samples[i].weight;
+        continue;
+      }
+      const double x = q[Eigen::Index(k)];
+      double h = 1e-6 * std::max(std::abs(x), 1e-12);
+      if (x == 0.0) h = 1e-6;  // amplitude parameters enter linearly: any step is exact
+      Eigen::VectorXd q1 = q;
+      if (par.bound != Bound::any && x - h < 0) q1[Eigen::Index(k)] = x + h; else q1[Eigen::Index(k)] = x + h;
+      const Model m1 = with(q1);
+      const std::size_t law = std::size_t(par.law);
+      for (std::size_t i = 0; i < N; ++i) {
+        const auto& s = data->samples[i];
+        J(Eigen::Index(i), Eigen::Index(k)) = -(m1.law_force(law, s.z, s.v) - m0.law_force(law, s.z, s.v)) / h * s.weight;
+      }
+    }
+  }
+};
+
+struct EquationErrorFit {
+  double cost = 0.0;                // weighted sum of squares
+  double cost_before = 0.0;
+  Eigen::MatrixXd J;                // Jacobian at the optimum (free parameters)
+  std::vector<std::size_t> free;
+};
+
+/// Data-scaled starting values for a shape parameter: fractions of the displacement
+/// and of the velocity range (a shape parameter is a length or a velocity scale).
+inline std::vector<double> shape_starts(const DataSet& d, const EquationErrorData& data) {
+  std::vector<double> az, av;
+  for (const auto& s : data.samples) az.push_back(std::abs(s.z)), av.push_back(std::abs(s.v));
+  auto q99 = [](std::vector<double>& x) {
+    if (x.empty()) return 1.0;
+    std::nth_element(x.begin(), x.begin() + long(0.99 * double(x.size() - 1)), x.end());
+    return std::max(x[std::size_t(0.99 * double(x.size() - 1))], 1e-12);
+  };
+  (void)d;
+  const double zmax = q99(az), vmax = q99(av);
+  return {0.3 * zmax, 0.6 * zmax, 0.85 * zmax, 0.02 * vmax, 0.08 * vmax, 0.25 * vmax};
+}
+
+/// Fits the free parameters of `model` by equation error, in place. The shape
+/// parameters listed in `multistart` are tried from every data-scaled start
+/// (a grid over all of them, at most 36 combinations); the best fit is kept.
+template <class Model>
+EquationErrorFit fit_equation_error(Model& model, const DataSet& d, const EquationErrorData& data,
+                                    const std::vector<std::size_t>& pinned = {},
+                                    const std::vector<std::size_t>& multistart = {}) {
+  EquationErrorProblem<Model> prob{model, &data, free_parameters(model, pinned), model.parameters()};
+  EquationErrorFit best;
+  best.free = prob.free;
+  std::vector<Bound> bounds;
+  for (std::size_t j : prob.free) bounds.push_back(prob.info[j].bound);
+  {
+    Eigen::VectorXd r;
+    prob.residual(prob.start(), r);
+    best.cost_before = r.squaredNorm();
+  }
+  std::vector<std::vector<double>> grid{{}};
+  const auto starts = shape_starts(d, data);
+  for (std::size_t k = 0; k < multistart.size(); ++k) {
+    std::vector<std::vector<double>> next;
+    for (const auto& g : grid)
+      for (double s : starts) {
+        auto h = g;
+        h.push_back(s);
+        next.push_back(h);
+      }
+    grid = next;
+    if (grid.size() > 36) grid.resize(36);
+  }
+  best.cost = std::numeric_limits<double>::infinity();
+  Model best_model = model;
+  for (const auto& g : grid) {
+    Model start = model;
+    for (std::size_t k = 0; k < g.size(); ++k) start.set_value(prob.info[multistart[k]].name, g[k]);
+    prob.base = start;
+    const LmResult fit = levenberg_marquardt(
+        prob.start(), bounds, [&](const Eigen::VectorXd& q, Eigen::VectorXd& r) { prob.residual(q, r); },
+        [&](const Eigen::VectorXd& q, const Eigen::VectorXd& r, Eigen::MatrixXd& J) { prob.jacobian(q, r, J); });
+    if (fit.cost < best.cost) {
+      best.cost = fit.cost;
+      best.J = fit.J;
+      best_model = prob.with(fit.p);
+      if (best.J.size() == 0) prob.jacobian(fit.p, fit.r, best.J);
+    }
+  }
+  model = best_model;
+  return best;
+}
+
+/// rms(drive) / rms(d residual / d parameter): the size of a parameter that would
+/// explain the whole drive force; the scale of finite-difference steps in output error.
+template <class Model>
+std::vector<double> parameter_scales(const Model& model, const EquationErrorData& data) {
+  Model m = model;
+  const auto info = m.parameters();
+  std::vector<double> scale(info.size(), 1.0);
+  double drive = 0;
+  for (const auto& s : data.samples) drive += s.drive * s.drive;
+  drive = std::sqrt(drive / double(std::max<std::size_t>(1, data.samples.size())));
+  const auto p0 = m.values();
+  for (std::size_t j = 0; j < info.size(); ++j) {
+    if (info[j].shape) { scale[j] = std::max(std::abs(p0[j]), 1e-12); continue; }
+    double col = 0;
+    if (info[j].law < 0) {
+      for (const auto& s : data.samples) col += s.a * s.a;
+    } else {
+      Model a = m, b = m;
+      auto pa = p0, pb = p0;
+      pa[j] = 0.0;
+      pb[j] = 1.0;
+      a.set_values(pa);
+      b.set_values(pb);
+      a.set_active(std::size_t(info[j].law), true);
+      b.set_active(std::size_t(info[j].law), true);
+      for (const auto& s : data.samples) {
+        const double dfdp = b.law_force(std::size_t(info[j].law), s.z, s.v) - a.law_force(std::size_t(info[j].law), s.z, s.v);
+        col += dfdp * dfdp;
+      }
+    }
+    col = std::sqrt(col / double(std::max<std::size_t>(1, data.samples.size())));
+    scale[j] = col > 0 && drive > 0 ? drive / col : std::max(std::abs(p0[j]), 1.0);
+  }
+  return scale;
+}
+
+}  // namespace nlh

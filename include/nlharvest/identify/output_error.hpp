@@ -1,0 +1,383 @@
+// Output error: simulate every record with the library integrator (exact
+// stick-slip for set-valued laws), driven by its measured (filtered)
+// excitation - or, for a closed-loop drive whose controller is known, by the
+// controller acting on the simulated motion (PositionFeedback) - and minimise
+// the simulated-vs-measured error by Levenberg-Marquardt with a
+// finite-difference Jacobian. Simulations run in parallel.
+//
+// Cost: each record weighs equally, sum over records of
+//   sum_i (z_sim - z)^2 / sum_i (z - mean z)^2,
+// plus, for closed-loop records, the same for the simulated controller force
+// against the measured force (the DIDIM criterion of the EMPS benchmark): in
+// closed loop the position barely depends on the model, the force does.
+#pragma once
+#include <Eigen/Dense>
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <exception>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+#include "../integrate.hpp"
+#include "dataset.hpp"
+#include "equation_error.hpp"
+#include "least_squares.hpp"
+#include "model.hpp"
+
+namespace nlh {
+
+/// f(i) for i in [0, n) on `threads` threads; the first exception is rethrown.
+template <class F>
+void parallel_for(std::size_t n, unsigned threads, F&& f) {
+  std::atomic<std::size_t> next{0};
+  std::exception_ptr error;
+  std::mutex mutex;
+  auto worker = [&] {
+    for (std::size_t i; (i = next++) < n;) {
+      try {
+        f(i);
+      } catch (...) {
+        std::lock_guard<std::mutex> lock(mutex);
+        if (!error) error = std::current_exception();
+        next = n;
+      }
+    }
+  };
+  threads = std::max(1u, std::min<unsigned>(threads, unsigned(std::max<std::size_t>(1, n))));
+  std::vector<std::thread> pool;
+  for (unsigned t = 1; t < threads; ++t) pool.emplace_back(worker);
+  worker();
+  for (auto& t : pool) t.join();
+  if (error) std::rethrow_exception(error);
+}
+
+struct OutputErrorOptions {
+  double rtol = 1e-6;                    // integrator tolerance while fitting (relative to the record's scales)
+  std::size_t max_fit_samples = 2500;    // per record while fitting (evaluation uses every sample)
+  double fd_step = 1e-3;                 // relative finite-difference step (of the parameter's scale)
+  unsigned threads = 2;
+  LmOptions lm{12, 1e-4, 1e-4, 1e-3};   // a 0.01% cost change is far below what noise can explain
+};
+
+/// A simulated record: z (and the controller force in closed loop) at the requested samples.
+struct SimulatedRecord {
+  std::vector<std::size_t> index;
+  std::vector<double> z, v, force;
+};
+
+/// Simulates record r of the data set with `model` at the given samples (index[0] is the start).
+template <class Model>
+SimulatedRecord simulate_record(const Model& model, const DataSet& d, std::size_t r,
+                                const std::vector<std::size_t>& index, double rtol = 1e-7) {
+  if (index.empty()) return {};
+  const Record& rec = d.records[r];
+  const PreparedRecord& p = d.prepared[r];
+  const RecordDrive& e = d.drive_of[r];
+  Oscillator<typename Model::forces_type, NoForce, RecordDrive> osc(d.m, model.forces, NoForce{}, e, model.M);
+  std::vector<double> times;
+  times.reserve(index.size());
+  for (std::size_t i : index) times.push_back(rec.t[i]);
+  IntegrationOptions o;
+  o.rtol = rtol;
+  o.z_scale = std::max(p.z_rms, 1e-12);
+  o.v_scale = std::max(p.v_rms, 1e-12);
+  o.e_scale = std::max(model.M * p.v_rms * p.v_rms, 1e-300);
+  o.stuck_max_step = p.dt;
+  const Trajectory tr = simulate(osc, times, p.z[index.front()], p.v[index.front()], o);
+  SimulatedRecord out;
+  out.index = index;
+  out.z = tr.z;
+  out.v = tr.v;
+  if (d.closed_loop) {
+    out.force.resize(times.size());
+    for (std::size_t k = 0; k < times.size(); ++k) out.force[k] = e.drive(times[k], tr.z[k], tr.v[k], d.m);
+  }
+  return out;
+}
+
+/// Every sample of record r up to `end` (at least two).
+inline std::vector<std::size_t> all_samples(std::size_t end) {
+  std::vector<std::size_t> idx(std::max<std::size_t>(end, 2));
+  for (std::size_t i = 0; i < idx.size(); ++i) idx[i] = i;
+  return idx;
+}
+
+/// The output-error least-squares problem over the training segments.
+template <class Model>
+struct OutputErrorProblem {
+  Model base;
+  const DataSet* data;
+  std::vector<Segment> segments;
+  std::vector<std::size_t> free;
+  std::vector<ModelParameter> info;
+  std::vector<double> scale;             // finite-difference scale per parameter (all parameters)
+  OutputErrorOptions options;
+  std::vector<std::vector<std::size_t>> index;   // simulated samples per segment (start at 0)
+  std::vector<std::vector<char>> scored;         // 1 where the sample is in the segment
+  std::vector<double> z_weight, f_weight;
+  std::vector<double> force_rms;
+  std::size_t rows = 0;
+
+  void prepare() {
+    index.clear(); scored.clear(); z_weight.clear(); f_weight.clear(); rows = 0;
+    // A record that barely moves (held by friction) must not dominate: its
+    // normaliser is at least a fifth of the median record's rms.
+    std::vector<double> rms;
+    for (const Segment& s : segments) rms.push_back(data->prepared[s.record].z_rms);
+    std::nth_element(rms.begin(), rms.begin() + long(rms.size() / 2), rms.end());
+    const double floor = rms.empty() ? 0.0 : 0.2 * rms[rms.size() / 2];
+    for (const Segment& s : segments) {
+      const std::size_t len = s.end - s.begin;
+      const std::size_t stride = std::max<std::size_t>(1, len / std::max<std::size_t>(1, options.max_fit_samples));
+      std::vector<std::size_t> idx{0};
+      std::vector<char> sc{char(s.begin == 0)};
+      for (std::size_t i = (s.begin == 0 ? stride : s.begin); i < s.end; i += stride) {
+        idx.push_back(i);
+        sc.push_back(1);
+      }
+      std::size_t count = 0;
+      for (char c : sc) count += std::size_t(c);
+      const PreparedRecord& p = data->prepared[s.record];
+      z_weight.push_back(1.0 / (std::max({p.z_rms, floor, 1e-300}) * std::sqrt(double(std::max<std::size_t>(count, 1)))));
+      double frms = 0, fmean = 0;
+      for (std::size_t i = s.begin; i < s.end; ++i) fmean += p.excitation[i];
+      fmean /= double(std::max<std::size_t>(1, len));
+      for (std::size_t i = s.begin; i < s.end; ++i) frms += std::pow(p.excitation[i] - fmean, 2);
+      frms = std::sqrt(frms / double(std::max<std::size_t>(1, len)));
+      f_weight.push_back(data->closed_loop ? 1.0 / (std::max(frms, 1e-300) * std::sqrt(double(std::max<std::size_t>(count, 1)))) : 0.0);
+      rows += count * (data->closed_loop ? 2 : 1);
+      index.push_back(std::move(idx));
+      scored.push_back(std::move(sc));
+    }
+  }
+
+  Model with(const Eigen::VectorXd& q) const {
+    Model m = base;
+    auto p = m.values();
+    for (std::size_t k = 0; k < free.size(); ++k) p[free[k]] = q[Eigen::Index(k)];
+    m.set_values(p);
+    return m;
+  }
+  Eigen::VectorXd start() const {
+    const auto p = base.values();
+    Eigen::VectorXd q(Eigen::Index(free.size()));
+    for (std::size_t k = 0; k < free.size(); ++k) q[Eigen::Index(k)] = p[free[k]];
+    return q;
+  }
+  /// Residual block of segment s for a model (throws if the model fails to simulate).
+  void segment_residual(const Model& m, std::size_t s, double* out) const {
+    const Segment& seg = segments[s];
+    const SimulatedRecord sim = simulate_record(m, *data, seg.record, index[s], options.rtol);
+    const Record& rec = data->records[seg.record];
+    const PreparedRecord& p = data->prepared[seg.record];
+    std::size_t k = 0;
+    for (std::size_t j = 0; j < index[s].size(); ++j) {
+      if (!scored[s][j]) continue;
+      const std::size_t i = index[s][j];
+      out[k++] = z_weight[s] * (sim.z[j] - rec.z[i]);
+      if (data->closed_loop) out[k++] = f_weight[s] * (sim.force[j] - p.excitation[i]);
+    }
+  }
+  std::vector<std::size_t> offsets() const {
+    std::vector<std::size_t> off{0};
+    for (std::size_t s = 0; s < segments.size(); ++s) {
+      std::size_t count = 0;
+      for (char c : scored[s]) count += std::size_t(c);
+      off.push_back(off.back() + count * (data->closed_loop ? 2 : 1));
+    }
+    return off;
+  }
+  /// Residual; +inf entries when a trial model fails to simulate (LM then rejects the step).
+  void residual(const Eigen::VectorXd& q, Eigen::VectorXd& r) const {
+    r.resize(Eigen::Index(rows));
+    const Model m = with(q);
+    const auto off = offsets();
+    parallel_for(segments.size(), options.threads, [&](std::size_t s) {
+      try {
+        segment_residual(m, s, r.data() + off[s]);
+      } catch (const IntegrationError&) {
+        for (std::size_t k = off[s]; k < off[s + 1]; ++k) r[Eigen::Index(k)] = std::numeric_limits<double>::infinity();
+      } catch (const InvalidParameter&) {
+        for (std::size_t k = off[s]; k < off[s + 1]; ++k) r[Eigen::Index(k)] = std::numeric_limits<double>::infinity();
+      }
+    });
+  }
+  double step(std::size_t k, const Eigen::VectorXd& q) const {
+    const std::size_t j = free[k];
+    return options.fd_step * std::max(std::abs(q[Eigen::Index(k)]), scale[j] * 1e-2);
+  }
+  void jacobian(const Eigen::VectorXd& q, const Eigen::VectorXd& r0, Eigen::MatrixXd& J) const {
+    J.resize(Eigen::Index(rows), Eigen::Index(free.size()));
+    const auto off = offsets();
+    const std::size_t S = segments.size();
+    parallel_for(S * free.size(), options.threads, [&](std::size_t task) {
+      const std::size_t k = task / S, s = task % S;
+      Eigen::VectorXd q1 = q;
+      double h = step(k, q);
+      const Bound b = info[free[k]].bound;
+      // step away from a bound so the trial model stays valid
+      if (b == Bound::positive && q[Eigen::Index(k)] - h <= 0) h = std::abs(h);
+      q1[Eigen::Index(k)] += h;
+      const Model m = with(q1);
+      std::vector<double> block(off[s + 1] - off[s]);
+      segment_residual(m, s, block.data());
+      for (std::size_t i = 0; i < block.size(); ++i)
+        J(Eigen::Index(off[s] + i), Eigen::Index(k)) = (block[i] - r0[Eigen::Index(off[s] + i)]) / h;
+    });
+  }
+};
+
+struct OutputErrorFit {
+  double cost = 0.0;               // sum over training records of squared NRMSE (fractions)
+  double cost_start = 0.0;
+  int iterations = 0, simulations = 0;
+  std::size_t residuals = 0;
+  double autocorrelation_inflation = 1.0;   // variance factor for correlated residuals
+  std::vector<std::size_t> free;
+  std::vector<double> standard_error;        // per parameter of Model::parameters() (NaN when not free)
+};
+
+/// Variance inflation 1 + 2 sum rho_k of residuals (truncated at the first
+/// non-positive lag): independent samples would give 1. Each segment separately.
+inline double autocorrelation_inflation(const Eigen::VectorXd& r, const std::vector<std::size_t>& off) {
+  double total = 0, weight = 0;
+  for (std::size_t s = 0; s + 1 < off.size(); ++s) {
+    const Eigen::Index a = Eigen::Index(off[s]), n = Eigen::Index(off[s + 1] - off[s]);
+    if (n < 8) continue;
+    const Eigen::VectorXd x = r.segment(a, n);
+    const double c0 = x.squaredNorm();
+    if (!(c0 > 0)) continue;
+    double tau = 1.0;
+    for (Eigen::Index k = 1; k < std::min<Eigen::Index>(n / 4, 400); ++k) {
+      const double rho = x.head(n - k).dot(x.tail(n - k)) / c0;
+      if (rho <= 0) break;
+      tau += 2 * rho;
+    }
+    total += tau * double(n);
+    weight += double(n);
+  }
+  return weight > 0 ? total / weight : 1.0;
+}
+
+/// Fits the free parameters of `model` by output error on `segments`, in place.
+template <class Model>
+OutputErrorFit fit_output_error(Model& model, const DataSet& d, const std::vector<Segment>& segments,
+                                const std::vector<double>& scale, const std::vector<std::size_t>& pinned = {},
+                                const OutputErrorOptions& options = {}) {
+  OutputErrorProblem<Model> prob;
+  prob.base = model;
+  prob.data = &d;
+  prob.segments = segments;
+  prob.free = free_parameters(model, pinned);
+  prob.info = model.parameters();
+  prob.scale = scale;
+  prob.options = options;
+  prob.prepare();
+  std::vector<Bound> bounds;
+  for (std::size_t j : prob.free) bounds.push_back(prob.info[j].bound);
+  OutputErrorFit out;
+  out.free = prob.free;
+  int sims = 0;
+  // The start must simulate: a model that cannot is an error worth reporting as such.
+  {
+    const auto off = prob.offsets();
+    Eigen::VectorXd r(Eigen::Index(prob.rows));
+    for (std::size_t s = 0; s < segments.size(); ++s) prob.segment_residual(model, s, r.data() + off[s]);
+    out.cost_start = r.squaredNorm();
+  }
+  const LmResult fit = levenberg_marquardt(
+      prob.start(), bounds,
+      [&](const Eigen::VectorXd& q, Eigen::VectorXd& r) { prob.residual(q, r); sims += int(segments.size()); },
+      [&](const Eigen::VectorXd& q, const Eigen::VectorXd& r, Eigen::MatrixXd& J) {
+        prob.jacobian(q, r, J);
+        sims += int(segments.size() * prob.free.size());
+      },
+      options.lm);
+  model = prob.with(fit.p);
+  out.cost = fit.cost;
+  out.iterations = fit.iterations;
+  out.residuals = prob.rows;
+  // the Jacobian of the last iteration (at most one accepted step old) serves for the covariance
+  Eigen::MatrixXd J = fit.J;
+  if (J.rows() != Eigen::Index(prob.rows) || J.cols() != Eigen::Index(prob.free.size())) {
+    prob.jacobian(fit.p, fit.r, J);
+    sims += int(segments.size() * prob.free.size());
+  }
+  out.simulations = sims;
+  out.autocorrelation_inflation = autocorrelation_inflation(fit.r, prob.offsets());
+  const Eigen::MatrixXd cov = lm_covariance(J, fit.cost, out.autocorrelation_inflation);
+  out.standard_error.assign(prob.info.size(), std::numeric_limits<double>::quiet_NaN());
+  for (std::size_t k = 0; k < prob.free.size(); ++k)
+    out.standard_error[prob.free[k]] = std::sqrt(std::max(0.0, cov(Eigen::Index(k), Eigen::Index(k))));
+  return out;
+}
+
+/// Errors of a model on a data set, in percent (NaN where not applicable):
+///   NRMSE = 100 sqrt(sum (z_sim - z)^2 / sum (z - mean_record z)^2) pooled over the segments' samples;
+///   force NRMSE (force-driven rigs) = the same for the inverse-model force M a + sum f(z, v) on the
+///   filtered motion against the filtered measured force (edges of each record skipped).
+struct ModelErrors {
+  double train = std::numeric_limits<double>::quiet_NaN();
+  double holdout = std::numeric_limits<double>::quiet_NaN();
+  double force_train = std::numeric_limits<double>::quiet_NaN();
+  double force_holdout = std::numeric_limits<double>::quiet_NaN();
+  double sim_force_train = std::numeric_limits<double>::quiet_NaN();    // closed loop: simulated controller force
+  double sim_force_holdout = std::numeric_limits<double>::quiet_NaN();
+  double residual_rms_train_m = std::numeric_limits<double>::quiet_NaN();
+};
+
+struct Evaluation {
+  std::vector<SimulatedRecord> simulated;   // every sample of every record
+  ModelErrors errors;
+};
+
+/// Simulates every record in full (at the evaluation tolerance) and scores train and held-out segments.
+template <class Model>
+Evaluation evaluate(const Model& model, const DataSet& d, unsigned threads = 2, double rtol = 1e-7) {
+  Evaluation ev;
+  ev.simulated.resize(d.size());
+  parallel_for(d.size(), threads, [&](std::size_t r) {
+    ev.simulated[r] = simulate_record(model, d, r, all_samples(d.records[r].t.size()), rtol);
+  });
+  auto score = [&](const std::vector<Segment>& segs, double& z_err, double& f_err, double& sim_f_err, double* rms) {
+    double ez = 0, nz = 0, ef = 0, nf = 0, es = 0, ns = 0;
+    std::size_t count = 0;
+    for (const Segment& s : segs) {
+      const Record& rec = d.records[s.record];
+      const PreparedRecord& p = d.prepared[s.record];
+      const auto& sim = ev.simulated[s.record];
+      double mean = 0;
+      for (std::size_t i = s.begin; i < s.end; ++i) mean += rec.z[i];
+      mean /= double(std::max<std::size_t>(1, s.end - s.begin));
+      double fmean = 0;
+      for (std::size_t i = s.begin; i < s.end; ++i) fmean += p.excitation[i];
+      fmean /= double(std::max<std::size_t>(1, s.end - s.begin));
+      for (std::size_t i = s.begin; i < s.end; ++i) {
+        ez += std::pow(sim.z[i] - rec.z[i], 2);
+        nz += std::pow(rec.z[i] - mean, 2);
+        ++count;
+        if (d.closed_loop) {
+          es += std::pow(sim.force[i] - p.excitation[i], 2);
+          ns += std::pow(p.excitation[i] - fmean, 2);
+        }
+        if (d.drive == Drive::force && i >= p.edge && i + p.edge < p.z.size()) {
+          const double pred = model.M * p.a[i] + model.total_force(p.z[i], p.v[i]);
+          ef += std::pow(pred - p.excitation[i], 2);
+          nf += std::pow(p.excitation[i] - fmean, 2);
+        }
+      }
+    }
+    if (nz > 0) z_err = 100 * std::sqrt(ez / nz);
+    if (nf > 0) f_err = 100 * std::sqrt(ef / nf);
+    if (ns > 0) sim_f_err = 100 * std::sqrt(es / ns);
+    if (rms && count) *rms = std::sqrt(ez / double(count));
+  };
+  score(d.train, ev.errors.train, ev.errors.force_train, ev.errors.sim_force_train, &ev.errors.residual_rms_train_m);
+  score(d.holdout, ev.errors.holdout, ev.errors.force_holdout, ev.errors.sim_force_holdout, nullptr);
+  return ev;
+}
+
+}  // namespace nlh
