@@ -1,6 +1,8 @@
 // nlh-rig: the ball-screw test rig of Sections 3-4 — derived quantities, the seed's
 // printed-vs-computed mismatches, optimal load, Figures 8-11 and rig.json.
+#include <cmath>
 #include <iostream>
+#include <string>
 
 #include "nlh_app/cli.hpp"
 #include "nlh_app/rig_outputs.hpp"
@@ -45,6 +47,30 @@ int main(int argc, char** argv) {
         app.add_option("--threads", options.threads, "worker threads")->capture_default_str();
       },
       [&] {
+        // errors name the flag (the library would name its parameter, e.g. cm_prime for --cm)
+        auto need = [](const char* flag, double v, bool positive) {
+          if (!std::isfinite(v) || (positive ? !(v > 0) : v < 0))
+            throw nlh::InputError(std::string(flag) + ": must be finite and " + (positive ? "> 0" : ">= 0") +
+                                  ", got " + std::to_string(v));
+        };
+        need("--m", rig.m, true);
+        need("--lead", rig.lead, true);
+        need("--inertia", rig.reflected_inertia, false);
+        need("--k", rig.k, true);
+        need("--Kt", rig.Kt, false);
+        need("--Ri", rig.Ri, false);
+        need("--Rl", rig.Rl, true);
+        need("--alpha", rig.alpha, true);
+        need("--cm", rig.cm_prime, false);
+        need("--fs", rig.fs, false);
+        need("--level-frequency", options.level_frequency_hz, false);
+        need("--Y-max", options.Y_max, true);
+        need("--tuning-Y", options.tuning_Y, true);
+        need("--tuning-f", options.tuning_f_hz, false);
+        need("--cubic-c3", options.cubic_c3, false);
+        need("--underdamped-cm", options.underdamped_cm_prime, false);
+        need("--underdamped-Rl", options.underdamped_Rl, true);
+        if (options.threads < 1) throw nlh::InputError("--threads: must be >= 1");
         if (!fit_file.empty()) options.transmissibility_file = fit_file;
         if (options.fit_fs && fit_file.empty())
           throw nlh::InputError("--fit-fs: needs --fit-transmissibility FILE");

@@ -16,6 +16,10 @@
 //         added, for both variants, time domain.
 //  load_tuning: P in Rl vs Rl at (tuning Y, tuning f), time domain with friction,
 //         and the frictionless linear closed form.
+// Ranges: the rig's friction (fs = 8.37 N) holds the mass until the drive
+// m w^2 Y exceeds fs, i.e. at f = fn until Y = fs / (m wn^2) = 54 mm (first
+// harmonic: 4 fs / pi, 68 mm); so Figures 9-11 span Y = 0..200 mm, and Figure 8
+// (0.1-3 Hz) shows the frequency below which each amplitude stays stuck.
 #pragma once
 #include <nlohmann/json.hpp>
 

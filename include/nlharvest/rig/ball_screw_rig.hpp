@@ -24,8 +24,8 @@
 //    4.9040e-5 kg m^2 so that M = 12.84 kg; M is then computed from m, l, J.
 //  * eq. 12 prints (2 pi/l)^2 alpha Kt^2/(Ri+Rl) = 255 N s/m; the printed
 //    constants (l = 0.02 m, alpha = 3, Kt = 0.0232 N m/A, Ri + Rl = 0.6 ohm)
-//    give 265.6 N s/m (+4.2 %). (255 would need Kt = 0.02274 N m/A.) The
-//    library uses the computed 265.6.
+//    give 265.6 N s/m (+4.2 %). (255 would need Kt = 0.02273 N m/A, or
+//    Rl = 0.525 ohm.) The library uses the computed 265.6.
 //  * eq. 16 prints c_g = 425 N s/m = 170 + 255; from the constants c_g =
 //    170 + 265.6 = 435.6 N s/m. The library uses 435.6.
 //  * eq. 17 prints zeta_load = 3.76: that is 425 / (2 M 2 pi 0.7 Hz), i.e. the

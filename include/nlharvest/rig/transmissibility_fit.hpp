@@ -15,6 +15,10 @@
 // steady-state solver's tolerance. Standard errors: Cov = s^2 (J^T J)^-1 with
 // s^2 = RSS / (n - p), mapped to c'm and fs by the delta method; the interval
 // is value +- t_{(1+confidence)/2, n-p} * standard error.
+//
+// Use the time-domain model for measured (stick-slip) data: the first-harmonic
+// model is biased there (on a 24-point curve simulated with c'm = 170 N s/m it
+// returned 176). It is exact for its own data and fast, which the coverage test uses.
 #pragma once
 #include <unsupported/Eigen/NonLinearOptimization>
 
