@@ -64,6 +64,9 @@ inline int run(int argc, char** argv, const std::string& description,
     std::cerr << app.get_name() << ": error: " << e.what() << " (see --help)\n";
     return 2;
   }
+#ifdef NLH_APP_PARSE_ONLY
+  return 0;  // built into the command-line fuzz harness (tests/fuzz): parse the flags, do no work
+#endif
   try {
     return body();
   } catch (const InputError& e) {

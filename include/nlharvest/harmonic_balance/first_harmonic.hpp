@@ -5,6 +5,8 @@
 #pragma once
 #include <cmath>
 #include <complex>
+#include <stdexcept>
+#include <string>
 #include <vector>
 
 #include "../forces.hpp"
@@ -56,10 +58,14 @@ FirstHarmonic solve_first_harmonic_with(const Describe& describe, double M, doub
   double hi = F0 / std::max(std::hypot(d0.stiffness - M * w * w, w * d0.damping), 1e-300);
   if (!std::isfinite(hi) || hi <= 0.0) hi = 1.0;
   int expand = 0;
-  while (g(hi) < 0.0) {
+  while (!(g(hi) >= 0.0)) {  // a NaN g (overflow) is no bracket either
     lo = hi;
     hi *= 4.0;
-    if (++expand > 400) throw std::runtime_error("first-harmonic HB: no bracket for the amplitude (drive too large?)");
+    if (!std::isfinite(hi) || ++expand > 400)  // e.g. undamped at resonance: g(Z) never reaches F0
+      throw std::runtime_error("first-harmonic HB: no bounded amplitude at omega = " + std::to_string(w) +
+                               " rad/s, drive " + std::to_string(F0) +
+                               " N: the damping cannot balance the drive (undamped at resonance?); add damping "
+                               "or move off resonance");
   }
   double Z = 0.5 * (lo + hi);
   for (int it = 0; it < 200; ++it) {

@@ -70,6 +70,9 @@ inline Record record_from_table(const Table& table) {
                         "irregular sampling: step " + std::to_string(dt[i]) + " s against a typical " +
                             std::to_string(median) + " s (resample to a uniform grid first)");
   const double measured_rate = double(n - 1) / (r.t.back() - r.t.front());
+  if (!std::isfinite(measured_rate))  // steps so small (denormal) that the rate overflows
+    throw input_error(table.file, table.lines[1], t_col,
+                      "time step " + std::to_string(dt[0]) + " s is too small for a sampling rate (is t in seconds?)");
   r.sample_rate_hz = table.metadata_number("sample_rate_hz", measured_rate);
   if (!(r.sample_rate_hz > 0) || std::abs(r.sample_rate_hz - measured_rate) > 0.02 * measured_rate)
     throw input_error(table.file, 0, 0,
@@ -87,6 +90,11 @@ inline Record record_from_table(const Table& table) {
   } else if (table.has("y")) {
     r.drive = Drive::base_acceleration;
     r.excitation = second_derivative(r.t, r.y);
+    const std::size_t y_col = std::size_t(table.index("y")) + 1;
+    for (std::size_t i = 0; i < n; ++i)  // huge y over tiny steps overflows the second difference
+      if (!std::isfinite(r.excitation[i]))
+        throw input_error(table.file, table.lines[i], y_col,
+                          "the base acceleration from 'y' overflows here; check the units of t and y");
   } else if (table.has("force")) {
     r.drive = Drive::force;
     r.excitation = table.column("force");

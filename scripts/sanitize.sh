@@ -1,0 +1,26 @@
+#!/usr/bin/env bash
+# CI stage: builds the tests AND the apps with AddressSanitizer + UndefinedBehaviorSanitizer
+# (GCC) into ${ASAN_BUILD_DIR:-build-asan} and runs the whole ctest suite there, so the
+# tests that start apps as processes (NLH_BIN) exercise sanitized apps too. Any report
+# aborts the offending process and fails the stage.
+#   scripts/sanitize.sh                 # everything
+#   scripts/sanitize.sh -R bad_input    # extra arguments go to ctest (e.g. a subset)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+BUILD_DIR=${ASAN_BUILD_DIR:-build-asan}
+JOBS=${JOBS:-$(nproc)}
+# -O1 keeps the build and the run fast enough for CI; -g1 gives file:line in reports.
+SAN="-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer"
+start=$(date +%s)
+cmake -S . -B "$BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" \
+  -DCMAKE_CXX_FLAGS="$SAN" -DCMAKE_EXE_LINKER_FLAGS="$SAN" \
+  -DNLH_BUILD_BENCH=OFF >/dev/null
+cmake --build "$BUILD_DIR" -j "$JOBS"
+built=$(date +%s)
+# detect_leaks: LeakSanitizer runs at exit of every test and app process.
+export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:strict_string_checks=1:detect_stack_use_after_return=1:check_initialization_order=1"
+export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
+ctest --test-dir "$BUILD_DIR" --output-on-failure --timeout 900 -j "$JOBS" "$@"
+done_at=$(date +%s)
+echo "sanitize: build $((built - start)) s, tests $((done_at - built)) s (ASan + UBSan, GCC)"

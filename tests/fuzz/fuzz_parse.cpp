@@ -1,0 +1,86 @@
+// libFuzzer harness of the flag-value parsers and of first-harmonic balance on
+// arbitrary parameters. The first byte picks the target:
+//   even: nlh::app::parse_range(flag, rest, allow_single) -> a finite, ordered
+//         list or an InputError naming the flag;
+//   odd:  parameters decoded from the bytes (finite over 12 decades, zero,
+//         negative, NaN, infinity) -> Oscillator + solve_first_harmonic: either
+//         nlh::InvalidParameter naming a parameter, a reported std::runtime_error,
+//         or a finite amplitude, phase and power split.
+#include <nlharvest/nlharvest.hpp>
+
+#include "nlh_app/cli.hpp"
+
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <limits>
+#include <string>
+
+namespace {
+void require(bool ok, const char* what) {
+  if (!ok) {
+    std::fprintf(stderr, "fuzz_parse: invariant broken: %s\n", what);
+    std::abort();
+  }
+}
+
+void fuzz_range(const std::string& text, bool allow_single) {
+  const std::string flag = "--Omega";
+  try {
+    const std::vector<double> v = nlh::app::parse_range(flag, text, allow_single);
+    require(!v.empty() && v.size() <= 10000000, "a range has 1 .. 1e7 values");
+    require(allow_single || text.find(':') != std::string::npos, "a single value only when allowed");
+    for (std::size_t i = 0; i < v.size(); ++i) {
+      require(std::isfinite(v[i]), "range values are finite");
+      if (i) require(v[i] >= v[i - 1], "range values do not decrease");
+    }
+  } catch (const nlh::InputError& e) {
+    require(std::string(e.what()).rfind(flag + ":", 0) == 0, "a range error starts with the flag");
+  }
+}
+
+/// Two bytes -> a parameter value: mostly finite 1e-6 .. 1e6, sometimes 0, negative, NaN or infinite.
+double decode(const std::uint8_t*& p, const std::uint8_t* end) {
+  const std::uint8_t kind = p < end ? *p++ : 0, mantissa = p < end ? *p++ : 0;
+  const double magnitude = std::pow(10.0, -6.0 + 12.0 * mantissa / 255.0);
+  switch (kind % 16) {
+    case 0: return 0.0;
+    case 1: return std::numeric_limits<double>::quiet_NaN();
+    case 2: return std::numeric_limits<double>::infinity();
+    case 3: return -magnitude;
+    default: return magnitude;
+  }
+}
+
+void fuzz_first_harmonic(const std::uint8_t* p, const std::uint8_t* end) {
+  const double m = decode(p, end), c1 = decode(p, end), c2 = decode(p, end), c3 = decode(p, end),
+               fs = decode(p, end), k = decode(p, end), k3raw = decode(p, end), kc = decode(p, end),
+               gap = decode(p, end), Y = decode(p, end), w = decode(p, end);
+  const double k3 = (p < end && (*p & 1)) ? -k3raw : k3raw;  // softening or stiffening
+  try {
+    using namespace nlh;
+    Oscillator osc(m, Forces(LinearViscous{c1}, QuadraticViscous{c2}, CubicViscous{c3}, CoulombFriction{fs}),
+                   Forces(LinearSpring{k}, CubicSpring{k3}, EndStops{kc, gap}), HarmonicBase{Y, w, 0.0});
+    const FirstHarmonic fh = solve_first_harmonic(osc);
+    require(fh.moving ? (std::isfinite(fh.Z) && fh.Z > 0 && std::isfinite(fh.phase)) : fh.Z == 0.0,
+            "HB amplitude finite and positive when moving, 0 otherwise");
+    const HarmonicPower hp = harmonic_power_split(osc.damping, fh.Z, w);
+    require(std::isfinite(hp.harvested) && std::isfinite(hp.lost), "HB powers are finite");
+  } catch (const nlh::InvalidParameter& e) {
+    require(std::string(e.what()).find("parameter '") != std::string::npos, "a parameter error names it");
+  } catch (const std::runtime_error& e) {
+    require(e.what()[0] != '\0', "a failure says what failed");
+  }
+}
+}  // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  if (size == 0) return 0;
+  if (data[0] % 2 == 0) {
+    fuzz_range(std::string(reinterpret_cast<const char*>(data + 1), size - 1), (data[0] & 2) != 0);
+  } else {
+    fuzz_first_harmonic(data + 1, data + size);
+  }
+  return 0;
+}
