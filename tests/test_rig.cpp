@@ -5,11 +5,18 @@
 
 #include <nlharvest/nlharvest.hpp>
 
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <random>
 #include <string>
+#include <tuple>
+#include <utility>
 
 #include "nlh_app/rig_outputs.hpp"
 
@@ -18,7 +25,8 @@ using namespace nlh::rig;
 
 namespace {
 std::filesystem::path temp_dir(const std::string& name) {
-  const auto d = std::filesystem::temp_directory_path() / ("nlh_test_rig_" + name);
+  const auto d = std::filesystem::temp_directory_path() /
+                  ("nlh_test_rig_" + name + "_" + std::to_string(::getpid()));   // concurrent runs do not collide
   std::filesystem::remove_all(d);
   std::filesystem::create_directories(d);
   return d;
@@ -324,5 +332,28 @@ TEST_CASE("write_rig_outputs writes every figure's CSV and rig.json (coarse grid
   CHECK(j["paper_printed_vs_computed"].size() == 6);
   CHECK(j["load_tuning"]["optimal_Rl_ohm"].get<double>() > 0.0);
   CHECK(j["transmissibility_fit"]["parameters"][0]["value"].get<double>() == Approx(150.0).epsilon(1e-4));
+  std::filesystem::remove_all(dir);
+}
+
+TEST_CASE("nlh-rig: a bad transmissibility file or flag ends with one line naming it and exit code 2") {
+  const char* bin = std::getenv("NLH_BIN");
+  const std::string exe = (bin ? std::string(bin) : std::string(NLH_BINARY_DIR) + "/apps") + "/nlh-rig";
+  REQUIRE(std::filesystem::exists(exe));
+  const auto dir = temp_dir("app");
+  const std::string bad = write_text(dir / "bad.csv", "f_hz,Y_m,Z_m\n1.0,0.05,0.001\n2.0,0.05,x7\n3.0,0.05,0.01\n");
+  auto run = [&](const std::string& args) {
+    const std::string err = (dir / "stderr").string();
+    const int status = std::system((exe + " --out " + (dir / "out").string() + " " + args + " 2> " + err).c_str());
+    std::ifstream in(err);
+    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    return std::make_pair(WEXITSTATUS(status), text);
+  };
+  auto [code, err] = run("--fit-transmissibility " + bad);
+  CHECK(code == 2);
+  CHECK_THAT(err, Catch::Contains(bad + ":3: column 3") && Catch::Contains("'x7'"));
+  std::tie(code, err) = run("--cm -5");
+  CHECK(code == 2);
+  CHECK_THAT(err, Catch::Contains("--cm"));
+  CHECK_FALSE(std::filesystem::exists(dir / "out" / "rig.json"));   // nothing half-written
   std::filesystem::remove_all(dir);
 }
