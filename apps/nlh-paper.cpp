@@ -4,6 +4,7 @@
 #include <iostream>
 
 #include "nlh_app/paper_section2.hpp"
+#include "nlh_app/rig_outputs.hpp"
 
 int main(int argc, char** argv) {
   using namespace nlh::app;
@@ -13,7 +14,7 @@ int main(int argc, char** argv) {
       argc, argv,
       "Reproduces the paper (Simeone et al., Nonlinear damping in an energy harvesting device): Tables 3-4 and "
       "Figures 2-5 by first-harmonic HB, multi-harmonic HB and exact time integration side by side, plus where first-harmonic HB "
-      "is wrong (hb_error.*). Writes CSV and PNG files into DIR.",
+      "is wrong (hb_error.*); the ball-screw rig of Sections 3-4 (Figures 8-11, rig.json). Writes CSV and PNG files into DIR.",
       [&](CLI::App& app) {
         app.add_option("--out", out_dir, "output folder (created if missing)")->required();
         app.add_option("--threads", options.threads, "worker threads (default: all cores)");
@@ -32,7 +33,13 @@ int main(int argc, char** argv) {
         using Job = void (*)(const std::filesystem::path&, const PaperOptions&, std::ostream&);
         const Job jobs[] = {
             &section2::run_section2,
-            // Sections 3-4 (the test rig, Figures 8-11) go here as a further job.
+            // Sections 3-4: the ball-screw rig from its physical constants, Figures 8-11, rig.json.
+            [](const std::filesystem::path& dir, const PaperOptions& o, std::ostream& out) {
+              RigFigureOptions rig_options;
+              if (o.threads > 0) rig_options.threads = o.threads;
+              out << "\n## Sections 3-4: the ball-screw test rig (fig8..fig11, load_tuning, rig.json)\n\n"
+                  << write_rig_outputs(dir, nlh::rig::RigConstants{}, rig_options).summary;
+            },
         };
         for (Job job : jobs) job(out_dir, options, std::cout);
         std::cout << "\nnlh-paper: done in "

@@ -236,3 +236,13 @@ TEST_CASE("bad parameters raise an exception naming the parameter") {
              Catch::Contains("fs"));
   CHECK_THAT(message([] { SampledSignal({0.0, 1.0, 1.0}, {0, 0, 0}); }), Catch::Contains("time does not increase"));
 }
+
+TEST_CASE("parameter names are unique even when a law occurs twice") {
+  auto forces = Forces(LinearViscous{1.0}, LinearViscous{2.0, Power::lost}, CoulombFriction{0.5});
+  std::vector<std::string> names;
+  std::vector<double> values;
+  for_each_parameter(forces, [&](const std::string& n, double& v, Bound) { names.push_back(n); values.push_back(v); });
+  CHECK(names == std::vector<std::string>{"linear_damping.c1", "linear_damping_2.c1", "coulomb_friction.fs"});
+  CHECK(values == std::vector<double>{1.0, 2.0, 0.5});
+  CHECK(law_names(forces) == std::vector<std::string>{"linear_damping", "linear_damping", "coulomb_friction"});
+}

@@ -2,6 +2,8 @@
 // Solvers never see the sum; they visit the flattened list of laws
 // (for_each_law), so nesting Forces<Forces<...>, ...> costs nothing.
 #pragma once
+#include <algorithm>
+#include <string>
 #include <tuple>
 #include <vector>
 
@@ -67,11 +69,17 @@ std::vector<std::string> law_names(const X& x) {
   return names;
 }
 
-/// Visits every parameter as ("law_name.param", value&, Bound).
+/// Visits every parameter as ("law_name.param", value&, Bound). A law that occurs
+/// more than once (the rig's three linear dampers) is numbered from its second
+/// occurrence on ("linear_damping_2.c1"), so every name is unique.
 template <class X, class V>
 void for_each_parameter(X& x, V&& visit) {
+  std::vector<std::string> seen;
   for_each_law(x, [&](auto& law) {
-    const std::string prefix = std::string(std::remove_reference_t<decltype(law)>::name) + ".";
+    const std::string base(std::remove_reference_t<decltype(law)>::name);
+    const auto count = 1 + std::count(seen.begin(), seen.end(), base);
+    seen.push_back(base);
+    const std::string prefix = count == 1 ? base + "." : base + "_" + std::to_string(count) + ".";
     law.parameters([&](const char* name, double& value, Bound bound) { visit(prefix + name, value, bound); });
   });
 }
