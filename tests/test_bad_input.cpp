@@ -320,6 +320,24 @@ TEST_CASE("apps: bad flags and values exit non-zero with one stderr line naming 
   const std::string rig_out = (d / "rig").string();
   const std::string no_folder = (d / "no" / "such" / "folder" / "out.csv").string();
   write(d / "a_file", "x");
+  // nlh-identify inputs: one good force-driven record, a bad one, an empty folder, bad reports
+  const fs::path recs = d / "recs", empty = d / "empty";
+  fs::create_directories(recs);
+  fs::create_directories(empty);
+  {
+    std::ostringstream r;
+    r << "# sample_rate_hz: 100\nt,z,force\n";
+    for (int i = 0; i < 200; ++i) r << i / 100.0 << "," << 0.01 * std::sin(6.28 * i / 100.0) << "," << std::cos(6.28 * i / 100.0) << "\n";
+    write(recs / "r.csv", r.str());
+  }
+  const std::string bad_cell = (d / "bad_cell.csv").string();
+  write(bad_cell, "t,z,force\n0,1,2\n1,x,3\n2,3,4\n");
+  const std::string v99 = (d / "v99.json").string(), not_json = (d / "bad.json").string(),
+                    other = (d / "other.json").string();
+  write(v99, R"({"schema": "nlharvest.identify.report", "version": 99})");
+  write(not_json, "nope");
+  write(other, "[1, 2]");
+  const std::string id = "--no-plots --out " + (d / "id_out").string() + " --data ";
   const AppCase cases[] = {
       // nlh-virtual-rig
       {"nlh-virtual-rig", "--out " + rig_out + " --frobnicate 3", 2, "--frobnicate"},
@@ -365,6 +383,29 @@ TEST_CASE("apps: bad flags and values exit non-zero with one stderr line naming 
       {"nlh-level", sweep_model + "--Omega -1 --Y 0.1", 2, "--Omega"},
       {"nlh-level", sweep_model + "--Omega 1 --Y 0.1 --c1-role stored", 2, "--c1-role"},
       {"nlh-level", "--mass 1 --stiffness 39 --effective-mass -1 --Omega 1 --Y 0.1", 2, "--effective-mass"},
+      {"nlh-level", "--mass 1 --stiffness 39 --effective-mass nan --Omega 1 --Y 0.1", 2, "--effective-mass"},
+      // nlh-identify
+      {"nlh-identify", id + (d / "nothere").string(), 2, (d / "nothere").string() + ": no such file or folder"},
+      {"nlh-identify", id + empty.string(), 2, empty.string() + ": folder holds no records"},
+      {"nlh-identify", id + bad_cell, 2, bad_cell + ":3: column 2: 'x'"},
+      {"nlh-identify", id + recs.string() + " --model bogus_law", 2, "--model: unknown law 'bogus_law'"},
+      {"nlh-identify", id + recs.string() + " --model ,", 2, "--model"},
+      {"nlh-identify", id + recs.string() + " --controller 1,2", 2, "--controller"},
+      {"nlh-identify", id + recs.string() + " --controller 1,-2,3", 2, "--controller"},
+      {"nlh-identify", id + recs.string() + " --mass-kg -1", 2, "--mass-kg"},
+      {"nlh-identify", id + recs.string() + " --threads 0", 2, "--threads"},
+      {"nlh-identify", "--no-plots --data " + recs.string(), 2, "--out"},
+      {"nlh-identify", id + recs.string() + " --validate " + (d / "none.json").string(), 2, "none.json: cannot open"},
+      {"nlh-identify", id + recs.string() + " --validate " + not_json, 2, not_json + ": not valid JSON"},
+      {"nlh-identify", id + recs.string() + " --validate " + other, 2, other + ": not an nlh-identify report"},
+      {"nlh-identify", id + recs.string() + " --validate " + v99, 2, v99 + ": report version 99"},
+      // nlh-paper
+      {"nlh-paper", "--out " + (d / "paper").string() + " --frequency-points 0", 2, "--frequency-points"},
+      {"nlh-paper", "--out " + (d / "paper").string() + " --harmonics -1", 2, "--harmonics"},
+      {"nlh-paper", "--out " + (d / "paper").string() + " --threads 0", 2, "--threads"},
+      {"nlh-paper", "--out " + (d / "paper").string() + " --only fig9", 2, "--only"},
+      {"nlh-paper", "--out " + (d / "a_file" / "x").string() + " --frequency-points 3 --level-points 3", 2,
+       (d / "a_file" / "x").string() + ": cannot create output folder"},
       // no bounded response: undamped at resonance (HB and time integration alike)
       {"nlh-sweep", "--mass 1 --stiffness 39 --Y 0.1 --Omega 1", 3, "no bounded amplitude"},
       {"nlh-sweep", "--mass 1 --stiffness 39 --Y 0.1 --Omega 1 --method time:exact", 3, "no bounded amplitude"},
@@ -384,6 +425,8 @@ TEST_CASE("apps: bad flags and values exit non-zero with one stderr line naming 
   }
   CHECK(tried == int(std::size(cases)));
   CHECK_FALSE(fs::exists(rig_out));                 // nothing written by a refused run
+  CHECK_FALSE(fs::exists(d / "id_out"));
+  CHECK_FALSE(fs::exists(d / "paper"));
   CHECK_FALSE(fs::exists(d / "no"));                // and no folder made for a refused output
 }
 

@@ -50,7 +50,10 @@ struct ModelFlags {
 
 inline void add_model_flags(CLI::App& app, ModelFlags& f) {
   app.add_option("--mass", f.mass, "mass m the base accelerates [kg]")->required();
-  app.add_option("--effective-mass", f.effective_mass, "moving mass M [kg] (default: --mass)");
+  app.add_option("--effective-mass", f.effective_mass, "moving mass M [kg] (default: --mass)")
+      ->check([](const std::string& s) {  // NaN is the "not given" marker, so a typed nan must be refused here
+        return std::isnan(std::strtod(s.c_str(), nullptr)) ? "must be a finite number > 0, got '" + s + "'" : std::string();
+      });
   app.add_option("--stiffness", f.stiffness, "linear stiffness k [N/m]")->required();
   app.add_option("--c1", f.c1, "linear viscous damping c1 [N s/m]")->capture_default_str();
   app.add_option("--c3", f.c3, "cubic viscous damping c3 [N s^3/m^3] (harvested)")->capture_default_str();

@@ -1,14 +1,17 @@
 // libFuzzer harness of the flag-value parsers and of first-harmonic balance on
-// arbitrary parameters. The first byte picks the target:
-//   even: nlh::app::parse_range(flag, rest, allow_single) -> a finite, ordered
-//         list or an InputError naming the flag;
-//   odd:  parameters decoded from the bytes (finite over 12 decades, zero,
-//         negative, NaN, infinity) -> Oscillator + solve_first_harmonic: either
-//         nlh::InvalidParameter naming a parameter, a reported std::runtime_error,
-//         or a finite amplitude, phase and power split.
+// arbitrary parameters. The first byte picks the target (b = data[0]):
+//   b % 4 == 0: nlh::app::parse_range(flag, rest, allow_single = b & 4) -> a finite,
+//               ordered list or an InputError starting with the flag;
+//   b % 4 == 2: nlh::app::parse_method (b & 4 == 0) or parse_shard (b & 4) -> a
+//               consistent value or an InputError starting with the flag;
+//   b odd:      parameters decoded from the bytes (finite over 12 decades, zero,
+//               negative, NaN, infinity) -> Oscillator + solve_first_harmonic: either
+//               nlh::InvalidParameter naming a parameter, a reported std::runtime_error,
+//               or a finite amplitude, phase and power split.
 #include <nlharvest/nlharvest.hpp>
 
 #include "nlh_app/cli.hpp"
+#include "nlh_app/sweep.hpp"
 
 #include <cmath>
 #include <cstdint>
@@ -37,6 +40,34 @@ void fuzz_range(const std::string& text, bool allow_single) {
     }
   } catch (const nlh::InputError& e) {
     require(std::string(e.what()).rfind(flag + ":", 0) == 0, "a range error starts with the flag");
+  }
+}
+
+void fuzz_method(const std::string& text) {
+  const std::string flag = "--method";
+  try {
+    const nlh::app::Method m = nlh::app::parse_method(flag, text);
+    require(m.text == text, "the method keeps its text");
+    if (m.kind == nlh::app::Method::multi_harmonic)
+      require(m.harmonic.harmonics >= 1 && m.harmonic.harmonics <= 1000, "1 <= H <= 1000");
+    if (m.friction.kind == nlh::FrictionTreatment::regularised)
+      require(std::isfinite(m.friction.eps) && m.friction.eps > 0, "tanh eps finite and positive");
+  } catch (const nlh::InputError& e) {
+    require(std::string(e.what()).rfind(flag + ":", 0) == 0, "a method error starts with the flag");
+  }
+}
+
+void fuzz_shard(const std::string& text) {
+  const std::string flag = "--shard";
+  try {
+    const nlh::app::Shard s = nlh::app::parse_shard(flag, text);
+    require(s.index >= 1 && s.index <= s.count, "1 <= K <= N");
+    for (std::size_t n : {std::size_t(0), std::size_t(1), std::size_t(7), std::size_t(1000)}) {
+      const auto [b, e] = s.range(n);
+      require(b <= e && e <= n, "a shard is a piece of the points");
+    }
+  } catch (const nlh::InputError& e) {
+    require(std::string(e.what()).rfind(flag + ":", 0) == 0, "a shard error starts with the flag");
   }
 }
 
@@ -77,10 +108,10 @@ void fuzz_first_harmonic(const std::uint8_t* p, const std::uint8_t* end) {
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   if (size == 0) return 0;
-  if (data[0] % 2 == 0) {
-    fuzz_range(std::string(reinterpret_cast<const char*>(data + 1), size - 1), (data[0] & 2) != 0);
-  } else {
-    fuzz_first_harmonic(data + 1, data + size);
-  }
+  const std::string rest(reinterpret_cast<const char*>(data + 1), size - 1);
+  if (data[0] % 2 == 1) fuzz_first_harmonic(data + 1, data + size);
+  else if (data[0] % 4 == 0) fuzz_range(rest, (data[0] & 4) != 0);
+  else if (data[0] & 4) fuzz_shard(rest);
+  else fuzz_method(rest);
   return 0;
 }
