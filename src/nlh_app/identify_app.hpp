@@ -270,6 +270,7 @@ inline int identify_main(const IdentifyArgs& a) {
   for (const Step& s : id.steps)
     steps.push_back({{"round", s.step}, {"action", s.action}, {"candidate", s.law},
                      {"screen_reduction_percent", num(s.screen_reduction_percent)},
+                     {"equation_error_reduction_percent", num(s.equation_error_reduction_percent)},
                      {"residual_correlation", num(s.residual_correlation)}, {"refit", s.refit},
                      {"errors", s.refit ? errors_json(s.errors) : nlohmann::json(nullptr)},
                      {"holdout_score", num(s.holdout_score)}, {"delta_bic", num(s.delta_bic)},

@@ -167,6 +167,27 @@ inline std::vector<double> shape_starts(const DataSet& d, const EquationErrorDat
   return {0.3 * zmax, 0.6 * zmax, 0.85 * zmax, 0.02 * vmax, 0.08 * vmax, 0.25 * vmax};
 }
 
+/// Grid of values for a single shape parameter, which is a length or a velocity
+/// scale: fractions 0.4 ... 0.95 of the largest |z| (an end-stop gap must lie
+/// inside the travel) and a log grid over the sliding speeds, 0.3% ... 30% of
+/// the largest |v| (a Stribeck velocity). Both kinds are tried; the wrong kind
+/// simply fits badly.
+inline std::vector<double> shape_grid(const EquationErrorData& data) {
+  std::vector<double> az, av;
+  for (const auto& s : data.samples) az.push_back(std::abs(s.z)), av.push_back(std::abs(s.v));
+  auto quantile = [](std::vector<double>& x, double q) {
+    if (x.empty()) return 1.0;
+    const std::size_t k = std::size_t(q * double(x.size() - 1));
+    std::nth_element(x.begin(), x.begin() + long(k), x.end());
+    return std::max(x[k], 1e-12);
+  };
+  const double zmax = quantile(az, 0.999), vmax = quantile(av, 0.999);
+  std::vector<double> out;
+  for (double f : {0.4, 0.55, 0.7, 0.8, 0.9, 0.95}) out.push_back(f * zmax);
+  for (double f : {0.003, 0.01, 0.03, 0.1, 0.3}) out.push_back(f * vmax);
+  return out;
+}
+
 /// Fits the free parameters of `model` by equation error, in place. The shape
 /// parameters listed in `multistart` are tried from every data-scaled start
 /// (a grid over all of them, at most 36 combinations); the best fit is kept.

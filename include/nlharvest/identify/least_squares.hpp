@@ -22,12 +22,19 @@ struct LmOptions {
   double cost_tolerance = 1e-9;   // stop when the relative cost decrease is below this
   double step_tolerance = 1e-7;   // ... or every relative parameter step is below this
   double lambda0 = 1e-3;
+  // 0: a full Jacobian every iteration. n > 0: a full one every n iterations and
+  // Broyden rank-1 updates in between (one residual per iteration instead of one
+  // per parameter: the Jacobian of an output error costs a simulation per
+  // parameter); a rejected step with an updated Jacobian recomputes it in full.
+  int broyden_every = 0;
 };
 
 struct LmResult {
   Eigen::VectorXd p;
   Eigen::VectorXd r;              // residual at p
-  Eigen::MatrixXd J;              // Jacobian at p (last one computed)
+  Eigen::MatrixXd J;              // Jacobian at p (last one computed or updated)
+  bool jacobian_exact = false;    // J is a full Jacobian at p (not a Broyden update, not an older point)
+  int jacobians = 0;              // full Jacobians computed
   double cost = 0.0;              // sum of squared residuals
   int iterations = 0;
   int evaluations = 0;
@@ -59,9 +66,17 @@ inline LmResult levenberg_marquardt(
   if (n == 0) return out;
   double lambda = options.lambda0;
   Eigen::VectorXd r_new;
+  int since_full = 0;
+  bool need_full = true;
   for (int it = 0; it < options.max_iterations; ++it) {
     out.iterations = it + 1;
-    jacobian(out.p, out.r, out.J);
+    if (need_full || options.broyden_every <= 0 || since_full >= options.broyden_every) {
+      jacobian(out.p, out.r, out.J);
+      ++out.jacobians;
+      out.jacobian_exact = true;
+      since_full = 0;
+      need_full = false;
+    }
     const Eigen::MatrixXd A = out.J.transpose() * out.J;
     const Eigen::VectorXd g = out.J.transpose() * out.r;
     Eigen::VectorXd d = A.diagonal();
@@ -85,6 +100,13 @@ inline LmResult levenberg_marquardt(
       const double cost = r_new.squaredNorm();
       if (std::isfinite(cost) && cost < out.cost) {
         const double decrease = (out.cost - cost) / std::max(out.cost, 1e-300);
+        if (options.broyden_every > 0) {  // secant update: J s = r_new - r along the step taken
+          const Eigen::VectorXd s = trial - out.p;
+          const double ss = s.squaredNorm();
+          if (ss > 0) out.J += ((r_new - out.r) - out.J * s) * (s.transpose() / ss);
+          out.jacobian_exact = false;
+          ++since_full;
+        }
         out.p = trial;
         out.r = r_new;
         out.cost = cost;
@@ -95,7 +117,10 @@ inline LmResult levenberg_marquardt(
       }
       if (largest < options.step_tolerance) { converged = true; break; }
       lambda *= 4.0;
+      // an updated Jacobian that points nowhere useful: recompute it before trusting the rejection
+      if (!out.jacobian_exact && lambda > 1e2 * options.lambda0) { need_full = true; break; }
     }
+    if (need_full && !improved) { --it; if (out.jacobians > 2 * options.max_iterations) break; continue; }
     if (!improved || converged) break;
   }
   return out;

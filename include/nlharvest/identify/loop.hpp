@@ -7,8 +7,12 @@
 //   `min_holdout_improvement` (default 10%) AND the training BIC falls,
 //   BIC = n_eff ln(cost) + k ln(n_eff), n_eff = residuals / (autocorrelation inflation).
 // Starting terms are tested for absence at the end, on the final model.
-// Candidates are screened by equation error (cheap); only the best
-// `refit_per_step` are refitted by output error.
+// Every candidate is screened by a short output-error fit (a few Levenberg-
+// Marquardt iterations with Broyden updates, on a shorter and sparser window,
+// from the best of its equation-error starts; shape parameters from a
+// data-scaled grid); the best `refit_per_step` by that screen are refitted in
+// full. The equation error alone is misled by the filter at velocity reversals
+// and does not see effects that act while the mass is stuck (Stribeck).
 #pragma once
 #include <algorithm>
 #include <chrono>
@@ -29,13 +33,22 @@ struct IdentifyOptions {
   std::vector<std::string> candidates;      // empty: every law of the model not in the start
   double min_holdout_improvement = 0.10;    // relative decrease of the held-out error
   double drop_sigmas = 2.0;                 // a start law whose amplitudes are all within this many se of 0 is dropped
-  int refit_per_step = 3;
+  int refit_per_step = 2;                   // full refits per round, of the best-screened candidates
   int max_effects = 4;
-  double min_screen_reduction = 0.005;      // equation-error cost reduction for a candidate to be refitted
+  // short output-error cost reduction for a candidate to be refitted in full: the
+  // acceptance needs 10% off the held-out NRMSE (19% off its square), so a
+  // candidate whose short fit takes less than 5% off the training cost is not worth a full fit
+  double min_screen_reduction = 0.05;
   double unexplained_ratio = 3.0;           // final residual / noise floor above this: unexplained
   double fit_window_cycles = 25;            // output-error fit uses at most this many excitation cycles ...
   double fit_window_min_s = 4;               // ... but at least this long, of each training segment
   OutputErrorOptions output_error;
+  // Screening: every candidate gets a short output-error fit on a shorter,
+  // sparser window of the training records at a looser tolerance.
+  double screen_window_fraction = 0.5;       // of the fit window (at least 2 s)
+  std::size_t screen_samples = 600;          // per record
+  int screen_iterations = 4;
+  double screen_rtol = 1e-5;
 };
 
 struct ParameterEstimate {
@@ -64,7 +77,8 @@ struct Step {
   int step = 0;                  // loop round (0: dropping starting terms)
   std::string action;            // "add" or "drop"
   std::string law;
-  double screen_reduction_percent = std::numeric_limits<double>::quiet_NaN();   // equation-error cost reduction
+  double screen_reduction_percent = std::numeric_limits<double>::quiet_NaN();   // short output-error cost reduction
+  double equation_error_reduction_percent = std::numeric_limits<double>::quiet_NaN();
   double residual_correlation = std::numeric_limits<double>::quiet_NaN();       // force residual vs candidate force
   bool refit = false;
   ModelErrors errors;
@@ -153,6 +167,20 @@ Identification<Model> identify(const DataSet& d, const IdentifyOptions& o = {}) 
                           " s per record), decimated to at most " + std::to_string(o.output_error.max_fit_samples) +
                           " samples per record; errors are computed on every sample");
   }
+  std::vector<Segment> screen_segments;
+  for (const Segment& f : fit_segments) {
+    const PreparedRecord& p = d.prepared[f.record];
+    Segment s = f;
+    const std::size_t len = std::max(std::size_t(2.0 * p.fs), std::size_t(o.screen_window_fraction * double(f.end - f.begin)));
+    if (s.end - s.begin > len) s.end = s.begin + len;
+    screen_segments.push_back(s);
+  }
+  OutputErrorOptions screen_options = o.output_error;
+  screen_options.max_fit_samples = o.screen_samples;
+  screen_options.lm.max_iterations = o.screen_iterations;
+  screen_options.lm.broyden_every = o.screen_iterations;
+  screen_options.rtol = std::max(o.screen_rtol, o.output_error.rtol);
+  screen_options.standard_errors = false;
   const EquationErrorData ee = equation_error_data(d, d.train);
   if (ee.samples.size() < 16) throw InvalidParameter("too few moving samples to identify from (the mass hardly moves)");
 
@@ -167,7 +195,7 @@ Identification<Model> identify(const DataSet& d, const IdentifyOptions& o = {}) 
     fm.residuals = fit.residuals;
     fm.inflation = fit.autocorrelation_inflation;
     fm.free_count = int(fit.free.size());
-    fm.evaluation = evaluate(m, d, o.output_error.threads);
+    fm.evaluation = evaluate(m, d, o.output_error.threads, 1e-7, o.output_error.method);
     fm.errors = fm.evaluation.errors;
   };
   auto bic_delta = [](const FittedModel<Model>& a, const FittedModel<Model>& b) {
@@ -229,7 +257,13 @@ Identification<Model> identify(const DataSet& d, const IdentifyOptions& o = {}) 
     Model base = current.model;
     const EquationErrorFit base_fit = fit_equation_error(base, d, ee, pinned);
     const Eigen::VectorXd residual_now = force_residual(current.model, ee);
-    struct Screen { std::size_t law; double reduction, correlation; Model model; std::vector<std::size_t> pinned; };
+    const double screen_base = output_error_cost(current.model, d, screen_segments, screen_options);
+    struct Screen {
+      std::size_t law;
+      double reduction, ee_reduction, correlation;
+      Model model;
+      std::vector<std::size_t> pinned;
+    };
     std::vector<Screen> screened;
     for (std::size_t c : candidates) {
       if (current.model.active(c)) continue;
@@ -237,10 +271,65 @@ Identification<Model> identify(const DataSet& d, const IdentifyOptions& o = {}) 
       m.set_active(c, true);
       std::vector<std::size_t> pin = pinned;
       for (std::size_t j : collinear(m, c)) pin.push_back(j);
-      const EquationErrorFit f = fit_equation_error(m, d, ee, pin, shape_params(m, c));
-      const double reduction = base_fit.cost > 0 ? 1.0 - f.cost / base_fit.cost : 0.0;
-      const double corr = detail::correlation(residual_now, law_force_column(m, c, ee));
-      screened.push_back({c, reduction, corr, m, pin});
+      const auto shapes = shape_params(m, c);
+      Model ee_best = m;
+      const EquationErrorFit f = fit_equation_error(ee_best, d, ee, pin, shapes);
+      const double ee_reduction = base_fit.cost > 0 ? 1.0 - f.cost / base_fit.cost : 0.0;
+      const double corr = detail::correlation(residual_now, law_force_column(ee_best, c, ee));
+      // Output-error starts: the current output-error values with the candidate's
+      // equation-error parameters - at its equation-error optimum and, for a law
+      // with one shape parameter, at every point of a data-scaled grid of that
+      // shape (amplitudes by equation error at each). The equation error is
+      // biased by the filter where the candidate matters most (velocity
+      // reversals, displacement extremes), so the simulation picks the start.
+      std::vector<Model> starts;
+      auto with_candidate = [&](const Model& from_ee) {
+        Model s0 = current.model;
+        s0.set_active(c, true);
+        const auto info_m = s0.parameters();
+        auto p = s0.values();
+        const auto pe = from_ee.values();
+        for (std::size_t j = 0; j < info_m.size(); ++j)
+          if (info_m[j].law == int(c)) p[j] = pe[j];
+        s0.set_values(p);
+        return s0;
+      };
+      starts.push_back(with_candidate(ee_best));
+      // ... and the whole equation-error model: better when the current output-error
+      // fit sits in a poor local minimum the missing effect pushed it into
+      starts.push_back(ee_best);
+      if (shapes.size() == 1) {
+        const auto info_m = m.parameters();
+        for (double g : shape_grid(ee)) {
+          Model mg = m;
+          mg.set_value(info_m[shapes[0]].name, g);
+          std::vector<std::size_t> pin_g = pin;
+          pin_g.push_back(shapes[0]);
+          fit_equation_error(mg, d, ee, pin_g);
+          starts.push_back(with_candidate(mg));
+          starts.push_back(mg);
+        }
+      }
+      double best_cost = std::numeric_limits<double>::infinity();
+      Model start_model = starts.front();
+      for (const Model& s0 : starts) {
+        const double cost = output_error_cost(s0, d, screen_segments, screen_options);
+        out.simulations += long(screen_segments.size());
+        if (cost < best_cost) best_cost = cost, start_model = s0;
+      }
+      // a short output-error fit from the best start decides the ranking
+      Model sm = start_model;
+      double reduction = 0.0;
+      try {
+        const auto scale = parameter_scales(sm, ee);
+        const OutputErrorFit sf = fit_output_error(sm, d, screen_segments, scale, pin, screen_options);
+        out.simulations += sf.simulations;
+        reduction = screen_base > 0 ? 1.0 - sf.cost / screen_base : 0.0;
+      } catch (const IntegrationError&) {
+        sm = start_model;
+        reduction = std::isfinite(best_cost) && screen_base > 0 ? 1.0 - best_cost / screen_base : 0.0;
+      }
+      screened.push_back({c, reduction, ee_reduction, corr, sm, pin});
     }
     if (screened.empty()) break;
     std::sort(screened.begin(), screened.end(), [](const Screen& a, const Screen& b) { return a.reduction > b.reduction; });
@@ -254,17 +343,11 @@ Identification<Model> identify(const DataSet& d, const IdentifyOptions& o = {}) 
       st.action = "add";
       st.law = names[screened[k].law];
       st.screen_reduction_percent = 100 * screened[k].reduction;
+      st.equation_error_reduction_percent = 100 * screened[k].ee_reduction;
       st.residual_correlation = screened[k].correlation;
       if (int(k) < o.refit_per_step && screened[k].reduction > o.min_screen_reduction) {
-        // start: the current output-error values, the candidate's parameters from its equation-error fit
-        Model m = current.model;
-        m.set_active(screened[k].law, true);
-        const auto info_m = m.parameters();
-        auto p = m.values();
-        const auto pe = screened[k].model.values();
-        for (std::size_t j = 0; j < info_m.size(); ++j)
-          if (info_m[j].law == int(screened[k].law)) p[j] = pe[j];
-        m.set_values(p);
+        // start: the short output-error fit of the screen
+        Model m = screened[k].model;
         FittedModel<Model> fm;
         try {
           refit(m, screened[k].pinned, fm);
@@ -284,7 +367,7 @@ Identification<Model> identify(const DataSet& d, const IdentifyOptions& o = {}) 
           best_pinned = screened[k].pinned;
         }
       } else {
-        st.decision = "not refitted: screened out by equation error";
+        st.decision = "not refitted: a short output-error fit explains less than the refitted candidates";
       }
       step_index.push_back(out.steps.size());
       out.steps.push_back(st);

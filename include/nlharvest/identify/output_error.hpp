@@ -59,7 +59,13 @@ struct OutputErrorOptions {
   std::size_t max_fit_samples = 2500;    // per record while fitting (evaluation uses every sample)
   double fd_step = 1e-3;                 // relative finite-difference step (of the parameter's scale)
   unsigned threads = 2;
-  LmOptions lm{12, 1e-4, 1e-4, 1e-3};   // a 0.01% cost change is far below what noise can explain
+  LmOptions lm{12, 1e-4, 1e-4, 1e-3, 4};   // a 0.01% cost change is far below what noise can explain;
+                                           // Broyden updates between full Jacobians (every 4th iteration)
+  // Adams: the oscillator is not stiff, and after every stick-slip restart BDF
+  // climbs back up from order 1 with tiny steps; Adams is 1.6x faster on
+  // stick-slip records with the same fitted values (to 1e-4 relative).
+  Multistep method = Multistep::adams;
+  bool standard_errors = true;           // false: skip the final Jacobian (screening fits)
 };
 
 /// A simulated record: z (and the controller force in closed loop) at the requested samples.
@@ -71,7 +77,8 @@ struct SimulatedRecord {
 /// Simulates record r of the data set with `model` at the given samples (index[0] is the start).
 template <class Model>
 SimulatedRecord simulate_record(const Model& model, const DataSet& d, std::size_t r,
-                                const std::vector<std::size_t>& index, double rtol = 1e-7) {
+                                const std::vector<std::size_t>& index, double rtol = 1e-7,
+                                Multistep method = Multistep::bdf) {
   if (index.empty()) return {};
   const Record& rec = d.records[r];
   const PreparedRecord& p = d.prepared[r];
@@ -82,6 +89,7 @@ SimulatedRecord simulate_record(const Model& model, const DataSet& d, std::size_
   for (std::size_t i : index) times.push_back(rec.t[i]);
   IntegrationOptions o;
   o.rtol = rtol;
+  o.method = method;
   o.z_scale = std::max(p.z_rms, 1e-12);
   o.v_scale = std::max(p.v_rms, 1e-12);
   o.e_scale = std::max(model.M * p.v_rms * p.v_rms, 1e-300);
@@ -170,7 +178,7 @@ struct OutputErrorProblem {
   /// Residual block of segment s for a model (throws if the model fails to simulate).
   void segment_residual(const Model& m, std::size_t s, double* out) const {
     const Segment& seg = segments[s];
-    const SimulatedRecord sim = simulate_record(m, *data, seg.record, index[s], options.rtol);
+    const SimulatedRecord sim = simulate_record(m, *data, seg.record, index[s], options.rtol, options.method);
     const Record& rec = data->records[seg.record];
     const PreparedRecord& p = data->prepared[seg.record];
     std::size_t k = 0;
@@ -300,19 +308,38 @@ OutputErrorFit fit_output_error(Model& model, const DataSet& d, const std::vecto
   out.cost = fit.cost;
   out.iterations = fit.iterations;
   out.residuals = prob.rows;
-  // the Jacobian of the last iteration (at most one accepted step old) serves for the covariance
+  out.simulations = sims;
+  out.standard_error.assign(prob.info.size(), std::numeric_limits<double>::quiet_NaN());
+  if (!options.standard_errors) return out;
+  // the covariance needs a full Jacobian at the optimum (not a Broyden update)
   Eigen::MatrixXd J = fit.J;
-  if (J.rows() != Eigen::Index(prob.rows) || J.cols() != Eigen::Index(prob.free.size())) {
+  if (!fit.jacobian_exact || J.rows() != Eigen::Index(prob.rows) || J.cols() != Eigen::Index(prob.free.size())) {
     prob.jacobian(fit.p, fit.r, J);
     sims += int(segments.size() * prob.free.size());
   }
   out.simulations = sims;
   out.autocorrelation_inflation = autocorrelation_inflation(fit.r, prob.offsets());
   const Eigen::MatrixXd cov = lm_covariance(J, fit.cost, out.autocorrelation_inflation);
-  out.standard_error.assign(prob.info.size(), std::numeric_limits<double>::quiet_NaN());
   for (std::size_t k = 0; k < prob.free.size(); ++k)
     out.standard_error[prob.free[k]] = std::sqrt(std::max(0.0, cov(Eigen::Index(k), Eigen::Index(k))));
   return out;
+}
+
+/// Output-error cost (as minimised by fit_output_error) of a model on segments, without fitting;
+/// +inf when the model fails to simulate.
+template <class Model>
+double output_error_cost(const Model& model, const DataSet& d, const std::vector<Segment>& segments,
+                         const OutputErrorOptions& options) {
+  OutputErrorProblem<Model> prob;
+  prob.base = model;
+  prob.data = &d;
+  prob.segments = segments;
+  prob.options = options;
+  prob.prepare();
+  Eigen::VectorXd r;
+  prob.residual(Eigen::VectorXd(), r);
+  const double c = r.squaredNorm();
+  return std::isfinite(c) ? c : std::numeric_limits<double>::infinity();
 }
 
 /// Errors of a model on a data set, in percent (NaN where not applicable):
@@ -336,11 +363,12 @@ struct Evaluation {
 
 /// Simulates every record in full (at the evaluation tolerance) and scores train and held-out segments.
 template <class Model>
-Evaluation evaluate(const Model& model, const DataSet& d, unsigned threads = 2, double rtol = 1e-7) {
+Evaluation evaluate(const Model& model, const DataSet& d, unsigned threads = 2, double rtol = 1e-7,
+                    Multistep method = Multistep::adams) {
   Evaluation ev;
   ev.simulated.resize(d.size());
   parallel_for(d.size(), threads, [&](std::size_t r) {
-    ev.simulated[r] = simulate_record(model, d, r, all_samples(d.records[r].t.size()), rtol);
+    ev.simulated[r] = simulate_record(model, d, r, all_samples(d.records[r].t.size()), rtol, method);
   });
   auto score = [&](const std::vector<Segment>& segs, double& z_err, double& f_err, double& sim_f_err, double* rms) {
     double ez = 0, nz = 0, ef = 0, nf = 0, es = 0, ns = 0;

@@ -56,7 +56,8 @@ std::string summary(const Identification<Model>& id) {
     if (st.step != round) s << "\nround " << st.step << ":\n", round = st.step;
     s << "  " << st.action << " " << st.law;
     if (std::isfinite(st.screen_reduction_percent))
-      s << " (equation-error reduction " << detail::num(st.screen_reduction_percent, "%.2f") << "%, residual correlation "
+      s << " (short output-error fit: cost reduction " << detail::num(st.screen_reduction_percent, "%.2f")
+        << "%; equation-error reduction " << detail::num(st.equation_error_reduction_percent, "%.2f") << "%, residual correlation "
         << detail::num(st.residual_correlation, "%.3f") << ")";
     if (st.refit) s << "\n      " << detail::errors_line(st.errors);
     s << "\n      -> " << st.decision << "\n";
