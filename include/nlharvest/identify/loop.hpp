@@ -310,6 +310,34 @@ Identification<Model> identify(const DataSet& d, const IdentifyOptions& o = {}) 
           starts.push_back(mg);
         }
       }
+      // A shape start whose amplitudes the equation error left at zero (an effect it
+      // cannot see) is scored after one output-error step in those amplitudes alone:
+      // otherwise every shape value scores the same and the grid picks nothing.
+      std::vector<std::size_t> amplitudes, others;
+      {
+        const auto info_m = m.parameters();
+        for (std::size_t j = 0; j < info_m.size(); ++j) {
+          const bool free_amp = info_m[j].law == int(c) && !info_m[j].shape &&
+                                std::find(pin.begin(), pin.end(), j) == pin.end();
+          (free_amp ? amplitudes : others).push_back(j);
+        }
+      }
+      OutputErrorOptions probe_options = screen_options;
+      probe_options.lm.max_iterations = 1;
+      probe_options.lm.broyden_every = 0;
+      const auto probe_scale = parameter_scales(m, ee);
+      for (Model& s0 : starts) {
+        if (shapes.size() != 1 || amplitudes.empty() || !s0.active(c)) continue;
+        const auto p = s0.values();
+        bool zero = true;
+        for (std::size_t j : amplitudes) zero = zero && p[j] == 0.0;
+        if (!zero || s0.M != current.model.M) continue;   // only the current-values variants
+        try {
+          const OutputErrorFit pf = fit_output_error(s0, d, screen_segments, probe_scale, others, probe_options);
+          out.simulations += pf.simulations;
+        } catch (const IntegrationError&) {
+        }
+      }
       double best_cost = std::numeric_limits<double>::infinity();
       Model start_model = starts.front();
       for (const Model& s0 : starts) {
@@ -391,6 +419,34 @@ Identification<Model> identify(const DataSet& d, const IdentifyOptions& o = {}) 
       }
     }
     if (!accepted) break;
+    {
+      // A candidate whose amplitudes all end within drop_sigmas standard errors of
+      // zero did not earn its gain: the refit of the other parameters did (the
+      // previous fit had not converged). Keep that refit without the candidate.
+      const std::size_t law = std::size_t(Model::law_index(out.steps[std::size_t(best)].law));
+      const auto info_b = best_fit.model.parameters();
+      const auto p_b = best_fit.model.values();
+      bool any = false, insignificant = true;
+      for (std::size_t j = 0; j < info_b.size(); ++j) {
+        if (info_b[j].law != int(law) || info_b[j].shape) continue;
+        if (std::find(best_pinned.begin(), best_pinned.end(), j) != best_pinned.end()) continue;
+        any = true;
+        const double se = best_fit.standard_error[j];
+        if (!(std::abs(p_b[j]) <= o.drop_sigmas * (std::isfinite(se) ? se : 0.0))) insignificant = false;
+      }
+      if (any && insignificant) {
+        Step& st = out.steps[std::size_t(best)];
+        st.accepted = false;
+        st.decision = "rejected: its amplitudes are within " + std::to_string(o.drop_sigmas).substr(0, 3) +
+                      " standard errors of zero (the gain came from refitting the others, kept without it)";
+        Model m = best_fit.model;
+        m.set_active(law, false);
+        FittedModel<Model> fm;
+        refit(m, pinned, fm);
+        if (fm.score_holdout() < current.score_holdout()) current = fm;
+        continue;
+      }
+    }
     out.effects_added.push_back(out.steps[std::size_t(best)].law);
     current = best_fit;
     pinned = best_pinned;

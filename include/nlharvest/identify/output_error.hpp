@@ -55,11 +55,14 @@ void parallel_for(std::size_t n, unsigned threads, F&& f) {
 }
 
 struct OutputErrorOptions {
-  double rtol = 1e-6;                    // integrator tolerance while fitting (relative to the record's scales)
+  // integrator tolerance while fitting (relative to the record's scales): with Adams,
+  // 1e-6 biased an end-stop stiffness by 0.04% (3.7 standard errors); 1e-7 does not,
+  // and is still faster than BDF at 1e-6
+  double rtol = 1e-7;
   std::size_t max_fit_samples = 2500;    // per record while fitting (evaluation uses every sample)
   double fd_step = 1e-3;                 // relative finite-difference step (of the parameter's scale)
   unsigned threads = 2;
-  LmOptions lm{12, 1e-4, 1e-4, 1e-3, 4};   // a 0.01% cost change is far below what noise can explain;
+  LmOptions lm{20, 1e-4, 1e-4, 1e-3, 4};   // a 0.01% cost change is far below what noise can explain;
                                            // Broyden updates between full Jacobians (every 4th iteration)
   // Adams: the oscillator is not stiff, and after every stick-slip restart BDF
   // climbs back up from order 1 with tiny steps; Adams is 1.6x faster on
