@@ -35,6 +35,11 @@ double cpu_now() {
   clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
   return double(ts.tv_sec) + 1e-9 * double(ts.tv_nsec);
 }
+double process_cpu_now() {
+  timespec ts;
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return double(ts.tv_sec) + 1e-9 * double(ts.tv_nsec);
+}
 
 std::vector<double> omega_grid(int n) {
   std::vector<double> v(static_cast<std::size_t>(n));
@@ -222,34 +227,40 @@ void mhb_timing(int points, const std::string& path) {
 // ---- scaling ----
 void scaling(int points, const std::string& path) {
   std::FILE* f = open_out(path);
-  std::fprintf(f, "kind,case,threads_or_zeta,shooting_after,seconds,points,periods,rhs_evaluations,Z_m\n"  // threads: wall s; zeta: CPU s
+  std::fprintf(f, "kind,case,threads_or_zeta,shooting_after,seconds,points,periods,rhs_evaluations,Z_m,process_cpu_s\n"  // threads: wall s; zeta: CPU s
                );
   const auto omegas = omega_grid(points);
-  // Throughput of the full six-model sweep (exact stick-slip, default tolerances) on 1 and 2 threads.
-  for (unsigned threads : {1u, 2u}) {
-    double total = 0.0;
-    for (int id = 0; id < 6; ++id) {
-      bench::with_model(id, bench::Ymax, bench::wn, [&](auto proto) {
-        using Osc = decltype(proto);
-        struct Worker {  // one oscillator and one re-used solver per thread (the solver is not movable)
-          Osc osc;
-          nlh::SteadyStateSolver<Osc> solver;
-          explicit Worker(const Osc& p) : osc(p), solver(osc) {}
-        };
-        const auto t0 = Clock::now();
-        auto results = nlh::app::parallel_map<double>(
-            omegas.size(), threads, [&] { return std::make_unique<Worker>(proto); },
-            [&](std::unique_ptr<Worker>& w, std::size_t i) {
-              w->osc.excitation.w = omegas[i] * bench::wn;
-              return w->solver.solve(w->osc).Z;
-            });
-        (void)results;
-        total += seconds_since(t0);
-      });
+  // Throughput of the six-model sweep (exact stick-slip, default tolerances) on 1 and 2 threads. The
+  // machine may be shared, so each configuration runs twice (alternating) and keeps its faster run;
+  // the process CPU time tells parallel overhead (more CPU for the same work) from missing cores.
+  double best_wall[3] = {1e300, 1e300, 1e300}, cpu_at_best[3] = {0, 0, 0};
+  for (int rep = 0; rep < 2; ++rep)
+    for (unsigned threads : {1u, 2u}) {
+      const auto t0 = Clock::now();
+      const double p0 = process_cpu_now();
+      for (int id = 0; id < 6; ++id) {
+        bench::with_model(id, bench::Ymax, bench::wn, [&](auto proto) {
+          using Osc = decltype(proto);
+          struct Worker {  // one oscillator and one re-used solver per thread (the solver is not movable)
+            Osc osc;
+            nlh::SteadyStateSolver<Osc> solver;
+            explicit Worker(const Osc& p) : osc(p), solver(osc) {}
+          };
+          auto results = nlh::app::parallel_map<double>(
+              omegas.size(), threads, [&] { return std::make_unique<Worker>(proto); },
+              [&](std::unique_ptr<Worker>& w, std::size_t i) {
+                w->osc.excitation.w = omegas[i] * bench::wn;
+                return w->solver.solve(w->osc).Z;
+              });
+          (void)results;
+        });
+      }
+      const double wall = seconds_since(t0), cpu = process_cpu_now() - p0;
+      if (wall < best_wall[threads]) best_wall[threads] = wall, cpu_at_best[threads] = cpu;
     }
-    std::fprintf(f, "threads,six-model sweep,%u,%d,%.6g,%d,0,0,0\n", threads, nlh::SteadyStateOptions{}.shooting_after,
-                 total, 6 * points);
-  }
+  for (unsigned threads : {1u, 2u})
+    std::fprintf(f, "threads,six-model sweep,%u,%d,%.6g,%d,0,0,0,%.6g\n", threads, nlh::SteadyStateOptions{}.shooting_after,
+                 best_wall[threads], 6 * points, cpu_at_best[threads]);
   // One steady state as the damping ratio falls: polynomial model with c1 = 2 zeta m wn (lost) and
   // c3 = 0.0263 at Omega = 0.5, where the cubic term adds little damping, so zeta sets the settling time.
   for (double zeta : {1e-1, 3e-2, 1e-2, 3e-3, 1e-3, 3e-4, 1e-4}) {
@@ -263,7 +274,7 @@ void scaling(int points, const std::string& path) {
       o.max_periods = 200000;
       const double t0 = cpu_now();
       const nlh::SteadyState s = nlh::steady_state(osc, o);
-      std::fprintf(f, "zeta,polynomial Omega=0.5,%.3g,%d,%.6g,1,%d,%ld,%.12g\n", zeta, shooting_after,
+      std::fprintf(f, "zeta,polynomial Omega=0.5,%.3g,%d,%.6g,1,%d,%ld,%.12g,0\n", zeta, shooting_after,
                    cpu_now() - t0, s.periods, s.rhs_evaluations, s.Z);
     }
   }

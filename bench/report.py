@@ -152,14 +152,14 @@ def gnuplot_wp(path, series, title):
         style = f"linespoints lw 2 pt {i + 4} ps 1.2" + (" dt 2" if dashed else "")
         plots_t.append(f"'{data}' index {i} using 1:2 with {style} title '{label}' noenhanced")
         plots_r.append(f"'{data}' index {i} using 3:2 with {style} title '{label}' noenhanced")
-    script = f"""set terminal pngcairo size 1400,560 enhanced font 'Sans,10'
+    script = f"""set terminal pngcairo size 1400,640 enhanced font 'Sans,10'
 set output '{path}'
 set multiplot layout 1,2 title '{title}'
 set logscale xy
 set grid
 set format y '10^{{%L}}'
 set format x '10^{{%L}}'
-set key top right
+set key below maxrows 3 width -2
 set ylabel 'worst relative error in Z'
 set xlabel 'CPU time per steady-state point [s]'
 set arrow 1 from graph 0, first {TARGET} to graph 1, first {TARGET} nohead dt 3 lc rgb 'gray40'
@@ -414,11 +414,14 @@ def main():
         if 1 in th and 2 in th:
             t1, t2 = fnum(th[1]["seconds"]), fnum(th[2]["seconds"])
             n = int(th[1]["points"])
+            c1, c2 = fnum(th[1].get("process_cpu_s")), fnum(th[2].get("process_cpu_s"))
             lines += [f"Six-model Figure-2 sweep ({n} points, exact stick-slip, default tolerances) with "
-                      "`nlh::app::parallel_map`, wall time:", "",
-                      "| threads | wall s | points/s | speed-up |", "|---|---|---|---|",
-                      f"| 1 | {fmt(t1)} | {fmt(n / t1)} | 1 |",
-                      f"| 2 | {fmt(t2)} | {fmt(n / t2)} | {fmt(t1 / t2)} |", ""]
+                      "`nlh::app::parallel_map`; each configuration ran twice, alternating, and keeps its faster "
+                      "run (wall time). Process CPU time separates parallel overhead (more CPU for the same work) "
+                      "from cores taken by other jobs (same CPU, no wall-time gain):", "",
+                      "| threads | wall s | points/s | speed-up | process CPU s |", "|---|---|---|---|---|",
+                      f"| 1 | {fmt(t1)} | {fmt(n / t1)} | 1 | {fmt(c1)} |",
+                      f"| 2 | {fmt(t2)} | {fmt(n / t2)} | {fmt(t1 / t2)} | {fmt(c2)} |", ""]
         zs = [r for r in sc if r["kind"] == "zeta"]
         if zs:
             lines += ["One steady state as the damping ratio falls (polynomial model, c1 = 2 zeta m wn lost, "
@@ -460,6 +463,12 @@ def main():
         ratio = eq_l[1]["cpu"] / eq_t[1]["cpu"]
         lines.append(f"- Sweep >= 100x faster than SciPy LSODA at equal accuracy: nlharvest (tanh, faster of BDF/Adams) is {fmt(ratio)}x "
                      f"faster: **{'met' if ratio >= 100 else 'not met'}**.")
+        if eq_e:
+            best_exact = min([c for c in (eq_e, equal_accuracy("nlharvest_exact_adams", pts)) if c],
+                             key=lambda c: c[1]["cpu"])
+            lines.append(f"  nlharvest's exact stick-slip mode (the faster of BDF/Adams; a different, unregularised problem "
+                         f"at the same accuracy target) is {fmt(eq_l[1]['cpu'] / best_exact[1]['cpu'])}x faster than "
+                         "LSODA on tanh.")
     if eq_to and eq_o:
         ratio = eq_o[1]["cpu"] / eq_to[1]["cpu"]
         lines.append(f"- Sweep faster than Boost.Odeint at equal accuracy: nlharvest (tanh, faster of BDF/Adams) takes "
@@ -470,8 +479,13 @@ def main():
                      f"**{'met' if worst <= 2e-6 else 'not met'}**.")
     if 1 in th and 2 in th:
         sp = fnum(th[1]["seconds"]) / fnum(th[2]["seconds"])
-        lines.append(f"- 2 threads >= 1.8x one thread: {fmt(sp)}x: **{'met' if sp >= 1.8 else 'not met'}** "
-                     "(on a shared machine the second core is not always free).")
+        c1, c2 = fnum(th[1].get("process_cpu_s")), fnum(th[2].get("process_cpu_s"))
+        t1, t2 = fnum(th[1]["seconds"]), fnum(th[2]["seconds"])
+        lines.append(f"- 2 threads >= 1.8x one thread: {fmt(sp)}x on wall time: **{'met' if sp >= 1.8 else 'not met'}**. "
+                     f"The process got {fmt(c1 / t1, 2)} cores' worth of CPU with 1 thread and {fmt(c2 / t2, 2)} with 2 "
+                     f"(CPU / wall; load average {' '.join(load)} on {nproc} cores), and the 2-thread run used "
+                     f"{fmt(c2 / c1)}x the CPU of the 1-thread run: when the second thread gains no CPU the machine, "
+                     "not the parallel map, limits the speed-up, and this target needs an idle machine to judge.")
     lines.append("")
     with open(os.path.join(results, "summary.md"), "w") as f:
         f.write("\n".join(lines))
