@@ -34,6 +34,7 @@ struct IdentifyOptions {
   double min_holdout_improvement = 0.10;    // relative decrease of the held-out error
   double drop_sigmas = 2.0;                 // a start law whose amplitudes are all within this many se of 0 is dropped
   int refit_per_step = 2;                   // full refits per round, of the best-screened candidates
+  double runner_up_fraction = 0.7;
   int max_effects = 4;
   // short output-error cost reduction for a candidate to be refitted in full: the
   // acceptance needs 10% off the held-out NRMSE (19% off its square), so a
@@ -373,7 +374,10 @@ Identification<Model> identify(const DataSet& d, const IdentifyOptions& o = {}) 
       st.screen_reduction_percent = 100 * screened[k].reduction;
       st.equation_error_reduction_percent = 100 * screened[k].ee_reduction;
       st.residual_correlation = screened[k].correlation;
-      if (int(k) < o.refit_per_step && screened[k].reduction > o.min_screen_reduction) {
+      // a runner-up is refitted only when it is a look-alike of the leader (its short fit
+      // explains at least `runner_up_fraction` of what the leader's does)
+      const bool contender = k == 0 || screened[k].reduction >= o.runner_up_fraction * screened[0].reduction;
+      if (int(k) < o.refit_per_step && contender && screened[k].reduction > o.min_screen_reduction) {
         // start: the short output-error fit of the screen
         Model m = screened[k].model;
         FittedModel<Model> fm;
