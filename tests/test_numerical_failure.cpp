@@ -231,3 +231,46 @@ TEST_CASE("very stiff end stops: finite, bounded by the gap, energy balanced") {
     CHECK(fh.Z > gap);
   }
 }
+
+TEST_CASE("multi-harmonic Newton that cannot converge says where, after how many iterations, and what to try") {
+  // Strongly hardening Duffing near its fold, one Newton iteration allowed.
+  Oscillator osc(1.0, LinearViscous{0.05}, Forces(LinearSpring{1.0}, CubicSpring{5.0}), HarmonicBase{0.2, 1.6, 0.0});
+  MultiHarmonicOptions o;
+  o.harmonics = 5;
+  o.max_iterations = 1;
+  o.tolerance = 1e-14;
+  try {
+    const PeriodicSolution s = solve_multi_harmonic(osc, o);
+    FAIL("converged in one iteration: Z = " << s.Z);
+  } catch (const HarmonicBalanceError& e) {
+    const std::string m = e.what();
+    INFO(m);
+    CHECK_THAT(m, Catch::Contains("did not converge at omega = 1.6") && Catch::Contains("Newton iterations") &&
+                      Catch::Contains("Try"));
+  }
+}
+
+TEST_CASE("a continuation that cannot follow the branch stops with where and what to try") {
+  Oscillator osc(1.0, LinearViscous{0.05}, Forces(LinearSpring{1.0}, CubicSpring{1.0}), HarmonicBase{0.1, 0.5, 0.0});
+  ContinuationOptions o;
+  o.hb.harmonics = 3;
+  o.hb.stability = false;
+  SECTION("a corrector held to 2 iterations at a near-machine-precision tolerance loses the branch") {
+    o.min_step = o.initial_step = o.max_step = 0.05;
+    o.max_corrector_iterations = 2;
+    o.hb.tolerance = 1e-15;
+    try {
+      const auto branch = continue_in_frequency(osc, 0.5, 3.0, o);
+      FAIL("reached the end with " << branch.size() << " points");
+    } catch (const HarmonicBalanceError& e) {
+      const std::string m = e.what();
+      INFO(m);
+      CHECK_THAT(m, Catch::Contains("continuation in omega from 0.5 to 3") && Catch::Contains("stopped at omega = ") &&
+                        Catch::Contains("Try"));
+    }
+  }
+  SECTION("too few points for the interval") {
+    o.max_points = 3;
+    CHECK_THROWS_WITH(continue_in_frequency(osc, 0.5, 3.0, o), Catch::Contains("max_points was reached"));
+  }
+}
