@@ -246,3 +246,16 @@ TEST_CASE("parameter names are unique even when a law occurs twice") {
   CHECK(values == std::vector<double>{1.0, 2.0, 0.5});
   CHECK(law_names(forces) == std::vector<std::string>{"linear_damping", "linear_damping", "coulomb_friction"});
 }
+
+TEST_CASE("a stiff tanh orbit settles at the integration's own noise floor instead of running to max_periods") {
+  const double w = 2.95 * wn;
+  Oscillator osc(m1, Forces(CubicViscous{0.046}, CoulombFriction{1.0}), LinearSpring{k1}, HarmonicBase{0.246, w, 0.0});
+  SteadyStateOptions o;
+  o.integration.friction = FrictionTreatment::tanh(1e-2);
+  o.max_periods = 400;
+  const SteadyState s = steady_state(osc, o);
+  CHECK(s.periods < 100);
+  CHECK(s.settle_residual <= 1e4 * o.integration.rtol);
+  o.integration.rtol = 1e-12;  // the same orbit, tightly
+  CHECK(s.Z == Approx(steady_state(osc, o).Z).epsilon(1e-6));
+}

@@ -2,7 +2,10 @@
 //
 // Settling is detected period by period: the response is settled when, between
 // two consecutive period boundaries, the state changes by less than
-// max(settle_tol, 20 rtol) times the amplitude (z, and v / w). The start is the
+// max(settle_tol, 20 rtol) times the amplitude (z, and v / w), or, when that
+// change has stopped falling for 16 periods, once it is below 1e4 rtol (the
+// integration's own jitter on stiff tanh orbits; SteadyState::settle_residual
+// says which). The start is the
 // first-harmonic HB solution (not rest), and when plain settling is slow a
 // Newton shooting step on the period map (finite-difference monodromy) jumps to
 // the periodic orbit; the reported result always comes from a plain period that
@@ -43,6 +46,7 @@ struct SteadyState {
   double P_loss = 0.0;          // W, average power of the lost laws
   double P_in = 0.0;            // W, average power put in by the base
   double energy_imbalance = 0;  // |P_in - P_harvest - P_loss| / P_in
+  double settle_residual = 0;   // period-to-period change of the boundary state / amplitude when accepted
   int periods = 0;              // periods integrated (including shooting trials)
   long rhs_evaluations = 0;
   bool moving() const { return Z > 0.0; }
@@ -90,8 +94,10 @@ class SteadyStateSolver {
     integrator_.reset(t0, z0, v0);
     // Period-to-period jitter of the integration itself is ~10 rtol; a tighter test could never pass.
     const double settle_tol = std::max(options_.settle_tol, 20.0 * options_.integration.rtol);
-    int plain = 0, shots = 0, failed_shots = 0;
+    constexpr double noise_ceiling = 1e4;  // in units of rtol
+    int plain = 0, shots = 0, failed_shots = 0, stagnant = 0, rises = 0;
     double last_residual = std::numeric_limits<double>::infinity();
+    double best_residual = last_residual;
     double stuck_before = 0.0;
     for (int n = 0; n < options_.max_periods; ++n) {
       const State start = integrator_.state();
@@ -109,7 +115,20 @@ class SteadyStateSolver {
       const double residual = std::max(std::abs(F[0]) / ref, std::abs(F[1]) / (ref * w));
       const double t_start = t0;
       t0 += T;
-      if (residual <= settle_tol) return finish(out, start, end, t0, T, stuck_before, e.phi);
+      if (residual <= settle_tol) {
+        out.settle_residual = residual;
+        return finish(out, start, end, t0, T, stuck_before, e.phi);
+      }
+      // A stiff (small-eps tanh) orbit can settle onto a period-to-period jitter of the
+      // integration above 20 rtol: once the residual has stopped falling for 16 periods,
+      // goes up as often as down (noise, not a slow contraction still under way) and
+      // sits below the noise ceiling, the orbit is periodic to integration accuracy.
+      if (residual < 0.5 * best_residual) best_residual = residual, stagnant = 0, rises = 0;
+      else ++stagnant, rises += residual > last_residual;
+      if (stagnant >= 16 && 2 * rises >= stagnant && residual <= noise_ceiling * options_.integration.rtol) {
+        out.settle_residual = residual;
+        return finish(out, start, end, t0, T, stuck_before, e.phi);
+      }
       if (shots > 0 && residual > 0.5 * last_residual) ++failed_shots;  // Newton is not contracting here
       last_residual = residual;
       if (options_.shooting_after > 0 && plain >= options_.shooting_after && failed_shots < 2 && shots < 20) {
