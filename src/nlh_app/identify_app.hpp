@@ -142,9 +142,9 @@ inline void write_outputs(const std::string& out, const DataSet& d, const Evalua
   }
   if (plots) {
     plot_png(fs::path(out) / "residual_before.png",
-             {Panel{"output residual z_sim - z, start model", "t [s]", "residual [m]", rb, false, false, "set key outside"}}, 1000, 480);
+             {Panel{"output residual z_{sim} - z, start model", "t [s]", "residual [m]", rb, false, false, "set key outside"}}, 1000, 480);
     plot_png(fs::path(out) / "residual_after.png",
-             {Panel{"output residual z_sim - z, final model", "t [s]", "residual [m]", ra, false, false, "set key outside"}}, 1000, 480);
+             {Panel{"output residual z_{sim} - z, final model", "t [s]", "residual [m]", ra, false, false, "set key outside"}}, 1000, 480);
   }
   write_file_atomically(fs::path(out) / "report.json", report.dump(2) + "\n");
 }
