@@ -11,4 +11,8 @@ cmake --install build --prefix "$stage" >/dev/null
 cmake -S tests/consumer -B build/consumer -G Ninja -DCMAKE_PREFIX_PATH="$stage" >/dev/null
 cmake --build build/consumer >/dev/null
 build/consumer/consumer
+# Robustness stages (issue 7): the tests and apps under ASan + UBSan, then bounded
+# libFuzzer runs (clang 14, installed by fuzz.sh). NLH_SANITIZE=0 / NLH_FUZZ=0 skip them.
+[ "${NLH_SANITIZE:-1}" = 0 ] || scripts/sanitize.sh
+[ "${NLH_FUZZ:-1}" = 0 ] || FUZZ_SECONDS="${FUZZ_SECONDS:-40}" scripts/fuzz.sh
 echo "all tests passed"

@@ -336,6 +336,7 @@ TEST_CASE("apps: bad flags and values exit non-zero with one stderr line naming 
                     other = (d / "other.json").string();
   write(v99, R"({"schema": "nlharvest.identify.report", "version": 99})");
   write(not_json, "nope");
+  write(d / "tr.csv", "f_hz,Y_m,Z_m\n1,0.01,0.02\n2,abc,0.1\n");
   write(other, "[1, 2]");
   const std::string id = "--no-plots --out " + (d / "id_out").string() + " --data ";
   const AppCase cases[] = {
@@ -406,6 +407,14 @@ TEST_CASE("apps: bad flags and values exit non-zero with one stderr line naming 
       {"nlh-paper", "--out " + (d / "paper").string() + " --only fig9", 2, "--only"},
       {"nlh-paper", "--out " + (d / "a_file" / "x").string() + " --frequency-points 3 --level-points 3", 2,
        (d / "a_file" / "x").string() + ": cannot create output folder"},
+      // nlh-rig
+      {"nlh-rig", "--out " + (d / "rig_out").string() + " --fit-transmissibility " + (d / "none.csv").string(), 2,
+       (d / "none.csv").string() + ": cannot open"},
+      {"nlh-rig", "--out " + (d / "rig_out").string() + " --fit-transmissibility " + (d / "tr.csv").string(), 2,
+       (d / "tr.csv").string() + ":3: column 2: 'abc' in column 'Y_m'"},
+      {"nlh-rig", "--out " + (d / "rig_out").string() + " --Rl -5", 2, "--Rl"},
+      {"nlh-rig", "--out " + (d / "rig_out").string() + " --m nan", 2, "--m"},
+      {"nlh-rig", "--out " + (d / "rig_out").string() + " --fit-fs", 2, "--fit-fs"},
       // no bounded response: undamped at resonance (HB and time integration alike)
       {"nlh-sweep", "--mass 1 --stiffness 39 --Y 0.1 --Omega 1", 3, "no bounded amplitude"},
       {"nlh-sweep", "--mass 1 --stiffness 39 --Y 0.1 --Omega 1 --method time:exact", 3, "no bounded amplitude"},
