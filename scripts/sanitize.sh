@@ -16,7 +16,15 @@ cmake -S . -B "$BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" \
   -DCMAKE_CXX_FLAGS="$SAN" -DCMAKE_EXE_LINKER_FLAGS="$SAN" \
   -DNLH_BUILD_BENCH=OFF >/dev/null
-cmake --build "$BUILD_DIR" -j "$JOBS"
+# SANITIZE_TARGETS limits the build to some programs (CI: the fast tests plus every app,
+# which the bad-input test runs as processes); tests of programs not built are skipped.
+if [ -n "${SANITIZE_TARGETS:-}" ]; then
+  # shellcheck disable=SC2086
+  cmake --build "$BUILD_DIR" -j "$JOBS" --target $SANITIZE_TARGETS
+  set -- -E _NOT_BUILT "$@"
+else
+  cmake --build "$BUILD_DIR" -j "$JOBS"
+fi
 built=$(date +%s)
 # detect_leaks: LeakSanitizer runs at exit of every test and app process.
 export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:strict_string_checks=1:detect_stack_use_after_return=1:check_initialization_order=1"

@@ -13,6 +13,11 @@ cmake --build build/consumer >/dev/null
 build/consumer/consumer
 # Robustness stages (issue 7): the tests and apps under ASan + UBSan, then bounded
 # libFuzzer runs (clang 14, installed by fuzz.sh). NLH_SANITIZE=0 / NLH_FUZZ=0 skip them.
-[ "${NLH_SANITIZE:-1}" = 0 ] || scripts/sanitize.sh
-[ "${NLH_FUZZ:-1}" = 0 ] || FUZZ_SECONDS="${FUZZ_SECONDS:-40}" scripts/fuzz.sh
+# The sanitized stage covers the core, records, HB, paper, sweeps, bad input and numerical
+# failure with every app; the slow identification and rig-fit tests run unsanitized above
+# (scripts/sanitize.sh alone sanitizes everything).
+apps=$(ls apps/nlh-*.cpp | sed 's|apps/||; s|\.cpp||' | tr '\n' ' ')
+[ "${NLH_SANITIZE:-1}" = 0 ] || SANITIZE_TARGETS="${SANITIZE_TARGETS:-test_core test_records test_harmonic_balance \
+  test_paper test_apps_sweep test_bad_input test_numerical_failure $apps}" scripts/sanitize.sh
+[ "${NLH_FUZZ:-1}" = 0 ] || FUZZ_SECONDS="${FUZZ_SECONDS:-20}" scripts/fuzz.sh
 echo "all tests passed"

@@ -210,23 +210,35 @@ inline int identify_main(const IdentifyArgs& a) {
     } catch (const nlohmann::json::parse_error& e) {
       throw InputError(a.validate + ": not valid JSON (" + e.what() + ")");
     }
-    if (!old.is_object() || old.value("schema", "") != report_schema)
+    if (!old.is_object() || !old.contains("schema") || !old["schema"].is_string() ||
+        old["schema"].get<std::string>() != report_schema)
       throw InputError(a.validate + ": not an nlh-identify report (schema is not '" + report_schema + "')");
-    if (old.value("version", -1) != report_version)
-      throw InputError(a.validate + ": report version " + std::to_string(old.value("version", -1)) +
+    if (!old.contains("version") || !old["version"].is_number_integer() || old["version"].get<long>() != report_version)
+      throw InputError(a.validate + ": report version " + (old.contains("version") ? old["version"].dump() : "(none)") +
                        " is not this program's version " + std::to_string(report_version) + "; refit with this nlh-identify");
-    const double m = old["data"].value("m_kg", 1.0);
-    if (!std::isfinite(dopt.mass_kg) && old["data"].value("mass_known", false) &&
-        old["data"].value("drive", "") == "base_acceleration")
-      dopt.mass_kg = m;
-    if (!dopt.controller.known() && old["data"].contains("controller")) {
-      dopt.controller.kp = old["data"]["controller"]["kp"];
-      dopt.controller.kv = old["data"]["controller"]["kv"];
-      dopt.controller.gain = old["data"]["controller"]["gain"];
+    IdModel before, after;
+    try {  // a report edited by hand or from elsewhere: wrong types, missing keys
+      if (!old.contains("data") || !old["data"].is_object())
+        throw InputError(a.validate + ": the report has no 'data' object");
+      const double m = old["data"].value("m_kg", 1.0);
+      if (!std::isfinite(dopt.mass_kg) && old["data"].value("mass_known", false) &&
+          old["data"].value("drive", "") == "base_acceleration")
+        dopt.mass_kg = m;
+      if (!dopt.controller.known() && old["data"].contains("controller")) {
+        dopt.controller.kp = old["data"]["controller"]["kp"];
+        dopt.controller.kv = old["data"]["controller"]["kv"];
+        dopt.controller.gain = old["data"]["controller"]["gain"];
+      }
+    } catch (const nlohmann::json::exception& e) {
+      throw InputError(a.validate + ": malformed report (" + e.what() + ")");
     }
     const DataSet d = make_dataset(std::move(records), dopt, true);
-    IdModel before = model_from_report(old, "laws_before", "parameters_before", a.validate, d.m);
-    IdModel after = model_from_report(old, "laws_after", "parameters_after", a.validate, d.m);
+    try {
+      before = model_from_report(old, "laws_before", "parameters_before", a.validate, d.m);
+      after = model_from_report(old, "laws_after", "parameters_after", a.validate, d.m);
+    } catch (const nlohmann::json::exception& e) {
+      throw InputError(a.validate + ": malformed report (" + e.what() + ")");
+    }
     before.m = after.m = d.m;
     const Evaluation eb = evaluate(before, d, a.threads), ea = evaluate(after, d, a.threads);
     const Diagnosis gb = diagnose(before, d, eb, &d.holdout), ga = diagnose(after, d, ea, &d.holdout);

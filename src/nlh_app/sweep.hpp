@@ -297,8 +297,16 @@ inline const std::vector<std::string>& sweep_columns() {
   return c;
 }
 inline std::vector<double> sweep_row(const SweepPoint& p) {
-  return {p.Omega, p.w, p.Y, p.Z, p.Y > 0 ? p.Z / p.Y : 0.0, p.P_harvest, p.P_loss, p.Z1, p.stick_fraction,
-          double(p.moving), double(p.stable), double(p.periods)};
+  std::vector<double> row{p.Omega, p.w, p.Y, p.Z, p.Y > 0 ? p.Z / p.Y : 0.0, p.P_harvest, p.P_loss, p.Z1,
+                          p.stick_fraction, double(p.moving), double(p.stable), double(p.periods)};
+  for (std::size_t i = 0; i < row.size(); ++i)  // never write inf/NaN as a result
+    if (!std::isfinite(row[i])) {
+      char where[96];
+      std::snprintf(where, sizeof where, " at Omega = %.6g, Y = %.6g m", p.Omega, p.Y);
+      throw std::runtime_error("non-finite " + sweep_columns()[i] + where +
+                               " (overflow: check the magnitudes of the parameters)");
+    }
+  return row;
 }
 
 /// "K/N": run the K-th of N contiguous pieces of the points (1 <= K <= N).
