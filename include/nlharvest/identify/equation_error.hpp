@@ -102,19 +102,8 @@ struct EquationErrorProblem {
   std::vector<std::size_t> free;
   std::vector<ModelParameter> info;
 
-  Model with(const Eigen::VectorXd& q) const {
-    Model m = base;
-    auto p = m.values();
-    for (std::size_t k = 0; k < free.size(); ++k) p[free[k]] = q[Eigen::Index(k)];
-    m.set_values(p);
-    return m;
-  }
-  Eigen::VectorXd start() const {
-    const auto p = base.values();
-    Eigen::VectorXd q(Eigen::Index(free.size()));
-    for (std::size_t k = 0; k < free.size(); ++k) q[Eigen::Index(k)] = p[free[k]];
-    return q;
-  }
+  Model with(const Eigen::VectorXd& q) const { return with_free_values(base, free, q); }
+  Eigen::VectorXd start() const { return free_values(base, free); }
   void residual(const Eigen::VectorXd& q, Eigen::VectorXd& r) const {
     const Model m = with(q);
     r = force_residual(m, *data);

@@ -154,4 +154,20 @@ inline Eigen::MatrixXd lm_covariance(const Eigen::MatrixXd& J, double cost, doub
   return cov;
 }
 
+/// The free parameters (indices into model.values()) of a model as a least-squares vector, and back.
+template <class Model>
+Eigen::VectorXd free_values(const Model& model, const std::vector<std::size_t>& free) {
+  const auto p = model.values();
+  Eigen::VectorXd q(Eigen::Index(free.size()));
+  for (std::size_t k = 0; k < free.size(); ++k) q[Eigen::Index(k)] = p[free[k]];
+  return q;
+}
+template <class Model>
+Model with_free_values(Model model, const std::vector<std::size_t>& free, const Eigen::VectorXd& q) {
+  auto p = model.values();
+  for (std::size_t k = 0; k < free.size(); ++k) p[free[k]] = q[Eigen::Index(k)];
+  model.set_values(p);
+  return model;
+}
+
 }  // namespace nlh

@@ -165,19 +165,8 @@ struct OutputErrorProblem {
     }
   }
 
-  Model with(const Eigen::VectorXd& q) const {
-    Model m = base;
-    auto p = m.values();
-    for (std::size_t k = 0; k < free.size(); ++k) p[free[k]] = q[Eigen::Index(k)];
-    m.set_values(p);
-    return m;
-  }
-  Eigen::VectorXd start() const {
-    const auto p = base.values();
-    Eigen::VectorXd q(Eigen::Index(free.size()));
-    for (std::size_t k = 0; k < free.size(); ++k) q[Eigen::Index(k)] = p[free[k]];
-    return q;
-  }
+  Model with(const Eigen::VectorXd& q) const { return with_free_values(base, free, q); }
+  Eigen::VectorXd start() const { return free_values(base, free); }
   /// Residual block of segment s for a model (throws if the model fails to simulate).
   void segment_residual(const Model& m, std::size_t s, double* out) const {
     const Segment& seg = segments[s];
