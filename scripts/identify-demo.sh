@@ -30,9 +30,9 @@ for c in "${cases[@]}"; do
   t0=$(date +%s.%N)
   "$BIN/nlh-identify" --data "$dir/records" --out "$dir/id" --no-plots >"$dir/summary.txt"
   t1=$(date +%s.%N)
-  python3 - "$dir/id/report.json" "$label" "$(echo "$t1 - $t0" | bc)" <<'PY'
+  python3 - "$dir/id/report.json" "$label" "$t0" "$t1" <<'PY'
 import json, sys
-r = json.load(open(sys.argv[1])); label = sys.argv[2]; secs = float(sys.argv[3])
+r = json.load(open(sys.argv[1])); label = sys.argv[2]; secs = float(sys.argv[4]) - float(sys.argv[3])
 added = r["effects_added"]
 errs = r.get("standard_errors_after", {})
 rec = []
