@@ -15,6 +15,12 @@ namespace nlh::app {
 class AtomicFile {
  public:
   explicit AtomicFile(std::filesystem::path target) : target_(std::move(target)) {
+    // renaming over a device, FIFO or socket would replace it with a regular file (as root, a device node)
+    std::error_code ec;
+    const auto status = std::filesystem::symlink_status(target_, ec);
+    if (!ec && std::filesystem::exists(status) && !std::filesystem::is_regular_file(status))
+      throw InputError(target_.string() + ": exists and is not a regular file (a folder, device, FIFO, socket or "
+                                          "link); choose another output path");
     temp_ = target_;
     temp_ += ".tmp." + std::to_string(::getpid());
     out_.open(temp_, std::ios::binary | std::ios::trunc);

@@ -47,6 +47,9 @@ inline Record record_from_table(const Table& table) {
   for (const char* required : {"t", "z"})
     if (!table.has(required))
       throw input_error(table.file, 0, 0, std::string("missing required column '") + required + "'");
+  for (const auto& [column, unit] : {std::pair<const char*, const char*>{"t", "s"}, {"z", "m"}, {"y", "m"},
+                                     {"z_ref", "m"}, {"a_base", "m/s^2"}, {"force", "N"}})
+    table.require_unit(column, unit);
   r.t = table.column("t");
   r.z = table.column("z");
   const std::size_t n = r.t.size();
