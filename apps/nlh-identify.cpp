@@ -14,7 +14,7 @@ int main(int argc, char** argv) {
         app.add_option("--data", a.data, "record files (CSV) and/or folders of them")->required();
         app.add_option("--out", a.out, "output folder (report.json, fits/, residual plots)")->required();
         app.add_option("--mass-kg", a.mass_kg, "mass the base accelerates [kg] (overrides records' mass_kg)")
-            ->check(CLI::PositiveNumber);
+            ->check(nlh::app::positive_number());
         app.add_option("--model", a.model,
                        "starting laws, comma-separated (default: linear_damping,coulomb_friction,linear_stiffness)");
         app.add_option("--controller", a.controller,

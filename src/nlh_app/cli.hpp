@@ -4,6 +4,7 @@
 #pragma once
 #include <CLI/CLI.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <functional>
@@ -43,9 +44,72 @@ inline std::vector<double> parse_range(const std::string& flag, const std::strin
   if (n > 10000000) throw InputError(flag + ": COUNT " + count_text + " is too large (at most 1e7)");
   if (hi < lo) throw InputError(flag + ": empty range, MAX " + std::to_string(hi) + " < MIN " + std::to_string(lo));
   if (n > 1 && hi == lo) throw InputError(flag + ": empty range, MIN = MAX with COUNT > 1");
+  if (n == 1 && hi > lo)   // would silently drop MAX
+    throw InputError(flag + ": COUNT 1 gives MIN only; use COUNT >= 2 for a range, or a single value");
   std::vector<double> v(static_cast<std::size_t>(n));
   for (long i = 0; i < n; ++i) v[std::size_t(i)] = n == 1 ? lo : lo + (hi - lo) * double(i) / double(n - 1);
   return v;
+}
+
+inline std::size_t edit_distance(const std::string& a, const std::string& b) {
+  std::vector<std::size_t> row(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    std::size_t diagonal = row[0];
+    row[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const std::size_t up = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      diagonal = up;
+    }
+  }
+  return row[b.size()];
+}
+/// "unknown flag '--Omgea' (did you mean --Omega?)" for the first unknown "--flag" in `args` close to a
+/// known long flag, else "". CLI11 checks required flags before unknown ones, so a mistyped required
+/// flag would otherwise be reported as missing.
+inline std::string flag_suggestion(const CLI::App& app, const std::vector<std::string>& args) {
+  for (const std::string& arg : args) {
+    if (arg.rfind("--", 0) != 0) continue;
+    const std::string given = arg.substr(0, arg.find('='));
+    std::string best;
+    std::size_t best_distance = std::max<std::size_t>(2, given.size() / 4) + 1;
+    for (const CLI::Option* o : app.get_options())
+      for (const std::string& name : o->get_lnames()) {
+        const std::size_t d = edit_distance(given, "--" + name);
+        if (d < best_distance) best_distance = d, best = "--" + name;
+      }
+    if (!best.empty()) return "unknown flag '" + given + "' (did you mean " + best + "?)";
+  }
+  return "";
+}
+
+/// "--Y has no value (it took the flag '--Omega' as its value)" when an option swallowed a known flag, else "".
+inline std::string swallowed_flag(const CLI::App& app) {
+  for (const CLI::Option* o : app.get_options()) {
+    if (o->get_type_size() == 0) continue;   // a switch takes no value
+    for (const std::string& value : o->results()) {
+      if (value.rfind("--", 0) != 0) continue;
+      const std::string name = value.substr(2, value.find('=') == std::string::npos ? std::string::npos : value.find('=') - 2);
+      for (const CLI::Option* other : app.get_options())
+        for (const std::string& lname : other->get_lnames())
+          if (lname == name) return o->get_name() + " has no value (it took the flag '" + value + "' as its value)";
+    }
+  }
+  return "";
+}
+
+/// A CLI11 check for a positive number whose message does not print the largest double.
+inline CLI::Validator positive_number() {
+  return CLI::Validator(
+      [](std::string& text) -> std::string {
+        char* end = nullptr;
+        const double v = std::strtod(text.c_str(), &end);
+        if (text.empty() || end != text.c_str() + text.size() || !std::isfinite(v) || !(v > 0))
+          return "must be a positive number, got '" + text + "'";
+        return "";
+      },
+      "POSITIVE");
 }
 
 /// Runs an app: `setup` declares flags on the CLI11 app, `body` does the work.
@@ -53,6 +117,7 @@ inline int run(int argc, char** argv, const std::string& description,
                const std::function<void(CLI::App&)>& setup, const std::function<int()>& body) {
   CLI::App app{description};
   app.name(argc > 0 ? std::string(argv[0]).substr(std::string(argv[0]).find_last_of('/') + 1) : "nlh");
+  app.option_defaults()->always_capture_default();   // --help shows every default
   try {
     setup(app);
     app.parse(argc, argv);
@@ -61,7 +126,10 @@ inline int run(int argc, char** argv, const std::string& description,
   } catch (const CLI::CallForAllHelp& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
-    std::cerr << app.get_name() << ": error: " << e.what() << " (see --help)\n";
+    std::string suggestion = swallowed_flag(app);
+    if (suggestion.empty()) suggestion = flag_suggestion(app, app.remaining());
+    std::cerr << app.get_name() << ": error: " << (suggestion.empty() ? std::string(e.what()) : suggestion)
+              << " (see --help)\n";
     return 2;
   }
 #ifdef NLH_APP_PARSE_ONLY
