@@ -102,7 +102,8 @@ TEST_CASE("energy balance closes to 1e-6 for all six paper models") {
 }
 
 TEMPLATE_TEST_CASE("smooth law derivatives match finite differences", "", LinearViscous, CubicViscous,
-                   QuadraticViscous, ForceOffset, LinearSpring, CubicSpring, EndStops) {
+                   QuadraticViscous, ForceOffset, LinearSpring, CubicSpring, EndStops, AsymmetricDamping,
+                   AsymmetricStiffness) {
   TestType law{};
   law.parameters([](const char*, double& v, Bound) { v = 0.7; });
   for (double z : {-1.3, -0.2, 0.4, 1.9})
@@ -146,6 +147,10 @@ TEST_CASE("closed-form describing functions match numerical Fourier projection")
       compare(LinearSpring{4.0}, Z, w);
       compare(CubicSpring{2.0}, Z, w);
       compare(EndStops{50.0, 0.5}, Z, w);
+      compare(AsymmetricDamping{0.9}, Z, w);
+      compare(AsymmetricDamping{-0.4}, Z, w);
+      compare(AsymmetricStiffness{3.0}, Z, w);
+      compare(AsymmetricStiffness{-1.5}, Z, w);
     }
 }
 
@@ -167,6 +172,9 @@ TEST_CASE("Table 1 and 2 power formulas match time-domain quadrature on a harmon
   CHECK(harmonic_power(LinearViscous{c1}, Z, w) == Approx(quadrature(LinearViscous{c1})).epsilon(1e-8));
   CHECK(harmonic_power(CubicViscous{c3}, Z, w) == Approx(quadrature(CubicViscous{c3})).epsilon(1e-8));
   CHECK(harmonic_power(CoulombFriction{fs}, Z, w) == Approx(quadrature(CoulombFriction{fs})).epsilon(1e-6));
+  // even forces (asymmetric damping and stiffness) do no work over a symmetric cycle
+  CHECK(std::abs(quadrature(AsymmetricDamping{0.7})) < 1e-9);
+  CHECK(harmonic_power(AsymmetricDamping{0.7}, Z, w) == 0.0);
   // polynomial + Coulomb: only the cubic term is harvested (Table 2)
   const auto poly = Forces(LinearViscous{c1, Power::lost}, CubicViscous{c3}, CoulombFriction{fs});
   const HarmonicPower p = harmonic_power_split(poly, Z, w);

@@ -11,6 +11,8 @@
 #include "forces/linear_spring.hpp"
 #include "forces/cubic_spring.hpp"
 #include "forces/end_stops.hpp"
+#include "forces/asymmetric_damping.hpp"
+#include "forces/asymmetric_stiffness.hpp"
 #include "excitation.hpp"
 #include "oscillator.hpp"
 #include "cvode.hpp"

@@ -87,12 +87,15 @@ double decode(const std::uint8_t*& p, const std::uint8_t* end) {
 void fuzz_first_harmonic(const std::uint8_t* p, const std::uint8_t* end) {
   const double m = decode(p, end), c1 = decode(p, end), c2 = decode(p, end), c3 = decode(p, end),
                fs = decode(p, end), k = decode(p, end), k3raw = decode(p, end), kc = decode(p, end),
-               gap = decode(p, end), Y = decode(p, end), w = decode(p, end);
+               gap = decode(p, end), Y = decode(p, end), w = decode(p, end), c_a = decode(p, end),
+               k2 = decode(p, end);
   const double k3 = (p < end && (*p & 1)) ? -k3raw : k3raw;  // softening or stiffening
   try {
     using namespace nlh;
-    Oscillator osc(m, Forces(LinearViscous{c1}, QuadraticViscous{c2}, CubicViscous{c3}, CoulombFriction{fs}),
-                   Forces(LinearSpring{k}, CubicSpring{k3}, EndStops{kc, gap}), HarmonicBase{Y, w, 0.0});
+    Oscillator osc(m, Forces(LinearViscous{c1}, QuadraticViscous{c2}, CubicViscous{c3}, CoulombFriction{fs},
+                             AsymmetricDamping{c_a}),
+                   Forces(LinearSpring{k}, CubicSpring{k3}, EndStops{kc, gap}, AsymmetricStiffness{k2}),
+                   HarmonicBase{Y, w, 0.0});
     const FirstHarmonic fh = solve_first_harmonic(osc);
     require(fh.moving ? (std::isfinite(fh.Z) && fh.Z > 0 && std::isfinite(fh.phase)) : fh.Z == 0.0,
             "HB amplitude finite and positive when moving, 0 otherwise");

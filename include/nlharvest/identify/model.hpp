@@ -13,6 +13,8 @@
 #include <vector>
 
 #include "../forces.hpp"
+#include "../forces/asymmetric_damping.hpp"
+#include "../forces/asymmetric_stiffness.hpp"
 #include "../forces/coulomb_friction.hpp"
 #include "../forces/cubic_spring.hpp"
 #include "../forces/cubic_viscous.hpp"
@@ -194,7 +196,10 @@ class IdentifiedModel {
 /// Extra laws are appended: DefaultModel<MyLaw> identifies MyLaw as a candidate too.
 template <class... Extra>
 using DefaultModel = IdentifiedModel<LinearViscous, CoulombFriction, LinearSpring, CubicSpring, CubicViscous,
-                                     QuadraticViscous, StribeckFriction, ForceOffset, EndStops, Extra...>;
+                                     QuadraticViscous, StribeckFriction, ForceOffset, EndStops,
+                                     AsymmetricDamping,
+                                     AsymmetricStiffness,
+                                     Extra...>;
 
 /// The default starting model: inertia + linear viscous + Coulomb + linear stiffness.
 inline std::vector<std::string> default_start_laws() {
