@@ -1,5 +1,7 @@
-// nlh-virtual-rig: writes stepped-sine records (one CSV per frequency and
-// amplitude) from any model, with sensor noise on every channel.
+// nlh-virtual-rig: writes records from any model, with sensor noise on every
+// channel: stepped sine (one CSV per frequency and amplitude) or N realisations
+// of a multisine, band-limited noise, chirp, growing noise, free decay or
+// closed-loop (position-controlled) excitation.
 #include <nlharvest/nlharvest.hpp>
 
 #include "nlh_app/atomic_file.hpp"
@@ -27,17 +29,125 @@ std::pair<double, double> parse_pair(const std::string& flag, const std::string&
   if (v.size() != 2) throw nlh::InputError(flag + ": expected two comma-separated numbers, got '" + text + "'");
   return {v[0], v[1]};
 }
+
+/// Flags of the excitation: which apply depends on --excitation.
+struct ExcitationFlags {
+  std::string kind = "stepped-sine", drive = "base", frequencies = "1", amplitudes = "0.01", band;
+  double amplitude = 0.0, kp = 0.0, kd = 0.0;
+  std::size_t records = 1;
+  double duration = 30.0, rate = 1000.0, ramp = 2.0, distortion = 0.01;
+};
+
+/// Refuses a flag given for an excitation kind that does not use it, and a missing required one.
+void check_flags_for_kind(const CLI::App& app, nlh::ExcitationKind kind) {
+  using K = nlh::ExcitationKind;
+  const std::string with = " with --excitation " + std::string(nlh::to_string(kind));
+  auto given = [&](const char* flag) { return app.get_option(flag)->count() > 0; };
+  auto refuse_if_given = [&](const char* flag, const std::string& why) {
+    if (given(flag)) throw nlh::InputError(std::string(flag) + ": not used" + with + " (" + why + ")");
+  };
+  auto require_given = [&](const char* flag, const std::string& what) {
+    if (!given(flag)) throw nlh::InputError(std::string(flag) + ": required" + with + " (" + what + ")");
+  };
+  if (kind == K::stepped_sine) {
+    for (const char* f : {"--band-hz", "--amplitude", "--records", "--kp", "--kd"})
+      refuse_if_given(f, "stepped sine takes --frequencies-hz and --amplitudes");
+    return;
+  }
+  for (const char* f : {"--frequencies-hz", "--amplitudes", "--distortion"})
+    refuse_if_given(f, "only stepped sine takes it; broadband kinds take --band-hz, --amplitude and --records");
+  if (kind == K::free_decay) {
+    refuse_if_given("--band-hz", "a free decay has no drive");
+    require_given("--amplitude", "release displacement [m]");
+  } else {
+    require_given("--band-hz", "FMIN,FMAX [Hz]");
+    require_given("--amplitude", kind == K::closed_loop ? "rms of the reference z_ref [m]"
+                                                        : "rms base displacement [m] or force [N]");
+  }
+  if (kind == K::closed_loop) {
+    require_given("--kp", "controller position gain Kp [N/m]");
+    require_given("--kd", "controller velocity gain Kd [N s/m]");
+    if (given("--drive") && app.get_option("--drive")->as<std::string>() != "force")
+      throw nlh::InputError("--drive: a closed-loop record is force-driven (the controller force); use --drive force");
+  } else {
+    refuse_if_given("--kp", "only the closed-loop excitation has a controller");
+    refuse_if_given("--kd", "only the closed-loop excitation has a controller");
+  }
+}
+
+nlh::BroadbandPlan broadband_plan(const ExcitationFlags& f, nlh::ExcitationKind kind) {
+  nlh::BroadbandPlan plan;
+  plan.kind = kind;
+  plan.drive = f.drive == "force" || kind == nlh::ExcitationKind::closed_loop ? nlh::Drive::force
+                                                                              : nlh::Drive::base_acceleration;
+  if (!f.band.empty()) {
+    std::tie(plan.f_min_hz, plan.f_max_hz) = parse_pair("--band-hz", f.band);
+    if (!(plan.f_max_hz > plan.f_min_hz) || !(plan.f_min_hz > 0))
+      throw nlh::InputError("--band-hz: expected 0 < FMIN < FMAX, got '" + f.band + "'");
+  }
+  // the flag named in the error, not the plan field
+  if (kind == nlh::ExcitationKind::closed_loop) nlh::require_positive("--kp", f.kp), nlh::require_positive("--kd", f.kd);
+  if (kind != nlh::ExcitationKind::free_decay) nlh::require_positive("--amplitude", f.amplitude);
+  plan.amplitude = f.amplitude;
+  plan.records = f.records;
+  plan.duration_s = f.duration;
+  plan.sample_rate_hz = f.rate;
+  plan.ramp_s = f.ramp;
+  plan.kp_N_m = f.kp;
+  plan.kd_N_s_m = f.kd;
+  return plan;
+}
+
+nlh::SteppedSinePlan stepped_sine_plan(const ExcitationFlags& f) {
+  nlh::SteppedSinePlan plan;
+  plan.drive = f.drive == "force" ? nlh::Drive::force : nlh::Drive::base_acceleration;
+  plan.frequencies_hz = parse_list("--frequencies-hz", f.frequencies);
+  plan.amplitudes = parse_list("--amplitudes", f.amplitudes);
+  plan.duration_s = f.duration;
+  plan.sample_rate_hz = f.rate;
+  plan.ramp_s = f.ramp;
+  plan.distortion = f.distortion;
+  return plan;
+}
+
+void add_excitation_flags(CLI::App& app, ExcitationFlags& f) {
+  app.add_option("--excitation", f.kind,
+                 "stepped-sine (default), multisine (random phase, flat), random (band-limited Gaussian), chirp "
+                 "(linear sweep), growing-noise, free-decay or closed-loop (position controller)")
+      ->check(CLI::IsMember({"stepped-sine", "multisine", "random", "chirp", "growing-noise", "free-decay",
+                             "closed-loop"}));
+  app.add_option("--drive", f.drive, "base (shaker, amplitudes in m) or force (amplitudes in N); closed-loop: force")
+      ->check(CLI::IsMember({"base", "force"}));
+  app.add_option("--frequencies-hz", f.frequencies, "stepped sine: list F1,F2,... or MIN:MAX:COUNT [Hz]");
+  app.add_option("--amplitudes", f.amplitudes, "stepped sine: list or MIN:MAX:COUNT: base displacement [m] or force [N]");
+  app.add_option("--distortion", f.distortion, "stepped sine: exciter 2nd/3rd harmonic distortion (relative)");
+  app.add_option("--band-hz", f.band, "FMIN,FMAX [Hz]: band of the multisine / noise, chirp sweep, closed-loop reference");
+  app.add_option("--amplitude", f.amplitude,
+                 "rms base displacement [m] or force [N]; closed-loop: rms of z_ref [m]; chirp: peak; growing-noise: "
+                 "final rms; free-decay: release displacement [m]");
+  app.add_option("--records", f.records, "independent realisations (not stepped sine) [count]")
+      ->check(CLI::Range(std::size_t(1), std::size_t(1000)));
+  app.add_option("--kp", f.kp, "closed-loop controller F = Kp (z_ref - z) - Kd z': Kp [N/m]");
+  app.add_option("--kd", f.kd, "closed-loop controller: Kd [N s/m]");
+  app.add_option("--duration", f.duration, "record length [s]");
+  app.add_option("--sample-rate", f.rate, "sampling rate [Hz]");
+  app.add_option("--ramp", f.ramp, "excitation fade-in time [s]");
+}
 }  // namespace
 
 int main(int argc, char** argv) {
   double mass = 1.0, effective_mass = 0.0, k = 0.0, c1 = 0.0, c2 = 0.0, c3 = 0.0, k3 = 0.0, fs = 0.0, f0 = 0.0;
-  double duration = 30.0, rate = 1000.0, ramp = 2.0, distortion = 0.01;
+  double c_asym = 0.0, k2 = 0.0;
+  ExcitationFlags excitation;
   nlh::Noise noise;
   unsigned seed = 1;
-  std::string out, frequencies = "1", amplitudes = "0.01", stribeck, end_stops, drive = "base";
+  std::string out, stribeck, end_stops;
+  CLI::App* parsed = nullptr;
   return nlh::app::run(
-      argc, argv, "Virtual rig: stepped-sine records (t, z, a_base, y | force) from a model, with sensor noise",
+      argc, argv,
+      "Virtual rig: records (t, z, a_base, y | force, z_ref) from a model, for any excitation kind, with sensor noise",
       [&](CLI::App& app) {
+        parsed = &app;
         app.add_option("--out", out, "output folder for the records")->required();
         app.add_option("--mass", mass, "mass the base accelerates m [kg]");
         app.add_option("--effective-mass", effective_mass, "effective moving mass M [kg] (default: the mass)");
@@ -45,46 +155,40 @@ int main(int argc, char** argv) {
         app.add_option("--c1", c1, "linear damping [N s/m]");
         app.add_option("--c2", c2, "quadratic damping c2 |v| v [N s^2/m^2]");
         app.add_option("--c3", c3, "cubic damping [N s^3/m^3]");
-        app.add_option("--k3", k3, "cubic stiffness [N/m^3]");
+        app.add_option("--c-asym", c_asym,
+                       "asymmetric damping c_a |v| [N s/m]: with --c1, c+ = c1 + c_a (v > 0), c- = c1 - c_a (v < 0)");
+        app.add_option("--k3", k3, "cubic stiffness [N/m^3] (< 0: softening)");
+        app.add_option("--k2", k2, "asymmetric (quadratic) stiffness k2 z^2 [N/m^2]");
         app.add_option("--fs", fs, "Coulomb friction [N]");
         app.add_option("--stribeck", stribeck, "Stribeck friction excess over Coulomb and velocity scale: FS_EXCESS,VS [N, m/s]");
         app.add_option("--offset", f0, "constant force offset while sliding (asymmetric friction) [N]");
         app.add_option("--end-stops", end_stops, "end stops: KC,GAP [N/m, m]");
-        app.add_option("--drive", drive, "base (shaker, amplitudes in m) or force (amplitudes in N)")
-            ->check(CLI::IsMember({"base", "force"}));
-        app.add_option("--frequencies-hz", frequencies, "list F1,F2,... or MIN:MAX:COUNT [Hz]");
-        app.add_option("--amplitudes", amplitudes, "list or MIN:MAX:COUNT: base displacement [m] or force [N]");
-        app.add_option("--duration", duration, "record length [s]");
-        app.add_option("--sample-rate", rate, "sampling rate [Hz]");
-        app.add_option("--ramp", ramp, "excitation fade-in time [s]");
-        app.add_option("--distortion", distortion, "exciter 2nd/3rd harmonic distortion (relative)");
+        add_excitation_flags(app, excitation);
         app.add_option("--noise-z", noise.z_m, "displacement noise std [m]");
         app.add_option("--noise-a", noise.a_base_m_s2, "base acceleration noise std [m/s^2]");
         app.add_option("--noise-force", noise.force_N, "force noise std [N]");
         app.add_option("--seed", seed, "random seed");
       },
       [&] {
-        nlh::SteppedSinePlan plan;
-        plan.drive = drive == "force" ? nlh::Drive::force : nlh::Drive::base_acceleration;
-        plan.frequencies_hz = parse_list("--frequencies-hz", frequencies);
-        plan.amplitudes = parse_list("--amplitudes", amplitudes);
-        plan.duration_s = duration;
-        plan.sample_rate_hz = rate;
-        plan.ramp_s = ramp;
-        plan.distortion = distortion;
+        const nlh::ExcitationKind kind = nlh::excitation_kind(excitation.kind);
+        check_flags_for_kind(*parsed, kind);
         nlh::StribeckFriction stribeck_law{0.0, 0.0, 0.01};
         if (!stribeck.empty()) std::tie(stribeck_law.fs_excess, stribeck_law.vs) = parse_pair("--stribeck", stribeck);
         nlh::EndStops stops{0.0, 1.0};
         if (!end_stops.empty()) std::tie(stops.kc, stops.gap) = parse_pair("--end-stops", end_stops);
         auto damping = nlh::Forces(nlh::LinearViscous{c1}, nlh::QuadraticViscous{c2}, nlh::CubicViscous{c3},
-                                         nlh::CoulombFriction{fs}, stribeck_law, nlh::ForceOffset{f0});
-        auto stiffness = nlh::Forces(nlh::LinearSpring{k}, nlh::CubicSpring{k3}, stops);
+                                   nlh::CoulombFriction{fs}, stribeck_law, nlh::ForceOffset{f0},
+                                   nlh::AsymmetricDamping{c_asym});
+        auto stiffness = nlh::Forces(nlh::LinearSpring{k}, nlh::CubicSpring{k3}, stops, nlh::AsymmetricStiffness{k2});
         nlh::require_positive("--mass", mass);
         const double M = effective_mass > 0 ? effective_mass : mass;
         if (effective_mass < 0) nlh::require_positive("--effective-mass", effective_mass);
         // validate all parameters before any work
         nlh::Oscillator<decltype(damping), decltype(stiffness)> check(mass, damping, stiffness, nlh::HarmonicBase{0, 1, 0}, M);
-        const auto records = nlh::virtual_stepped_sine(mass, M, damping, stiffness, plan, noise, seed);
+        const auto records =
+            kind == nlh::ExcitationKind::stepped_sine
+                ? nlh::virtual_stepped_sine(mass, M, damping, stiffness, stepped_sine_plan(excitation), noise, seed)
+                : nlh::virtual_broadband(mass, M, damping, stiffness, broadband_plan(excitation, kind), noise, seed);
         nlh::app::ensure_directory(out);
         for (const auto& r : records) {
           nlh::app::AtomicFile file(std::filesystem::path(out) / (r.name + ".csv"));

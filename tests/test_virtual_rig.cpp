@@ -9,6 +9,7 @@
 
 #include <cmath>
 #include <complex>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -292,4 +293,35 @@ TEST_CASE("bad broadband plans are refused with the parameter named") {
   p.amplitude = -1;
   refused(p, "'amplitude'");
   CHECK_THROWS_WITH(excitation_kind("sawtooth"), Catch::Matchers::Contains("'sawtooth' is unknown"));
+}
+
+TEST_CASE("nlh-virtual-rig writes N readable records for every excitation kind") {
+  const char* bin = std::getenv("NLH_BIN");
+  const std::string app = std::string(bin ? bin : NLH_BINARY_DIR "/apps") + "/nlh-virtual-rig";
+  const auto dir = std::filesystem::temp_directory_path() / "nlh_test_virtual_rig_app";
+  std::filesystem::remove_all(dir);
+  const std::string model = " --mass 2 --effective-mass 2.5 --stiffness 1974 --c1 3 --fs 1 --c-asym 1 --k2 2e4 "
+                            "--duration 3 --sample-rate 200 --ramp 0.5 --seed 4";
+  const std::pair<const char*, const char*> kinds[] = {
+      {"multisine", "--band-hz 2,10 --amplitude 1e-3 --records 2"},
+      {"random", "--band-hz 2,10 --amplitude 5 --drive force --records 2"},
+      {"chirp", "--band-hz 2,10 --amplitude 1e-3 --records 2"},
+      {"growing-noise", "--band-hz 2,10 --amplitude 1e-3 --records 2"},
+      {"free-decay", "--amplitude 0.01 --records 2"},
+      {"closed-loop", "--band-hz 1,5 --amplitude 1e-3 --kp 4e4 --kd 300 --records 2"},
+  };
+  for (const auto& [kind, flags] : kinds) {
+    INFO(kind);
+    const auto out = dir / kind;
+    const std::string command = app + " --out " + out.string() + " --excitation " + kind + " " + flags + model + " >/dev/null";
+    REQUIRE(std::system(command.c_str()) == 0);
+    const auto records = read_records({out.string()});
+    REQUIRE(records.size() == 2);
+    CHECK(records[0].size() == 601);
+    CHECK(records[0].metadata.at("excitation") == kind);
+    CHECK(records[1].metadata.at("realisation") == "1");
+    CHECK(records[0].metadata.at("model").find("asymmetric_damping.c_a=1; ") != std::string::npos);
+    CHECK(records[0].z != records[1].z);
+  }
+  std::filesystem::remove_all(dir);
 }
