@@ -274,6 +274,9 @@ TEST_CASE("bad broadband plans are refused with the parameter named") {
   p = plan_of(ExcitationKind::multisine);
   p.f_min_hz = 2.01, p.f_max_hz = 2.05;
   refused(p, "no frequency line");
+  p = plan_of(ExcitationKind::random);
+  p.sample_rate_hz = 1e4, p.f_max_hz = 4000;
+  refused(p, "more than 20000");
   p = plan_of(ExcitationKind::closed_loop);
   p.drive = Drive::base_acceleration;
   refused(p, "force-driven");

@@ -34,6 +34,16 @@ struct Noise {
   }
 };
 
+/// Unit Gaussian draws for the sensor noise: one engine and one distribution for a
+/// whole set of records (the distribution caches its second draw, so a fresh one per
+/// record would shift the sequence).
+struct NoiseSource {
+  std::mt19937_64 engine;
+  std::normal_distribution<double> gauss{0.0, 1.0};
+  explicit NoiseSource(unsigned seed) : engine(seed) {}
+  double operator()() { return gauss(engine); }
+};
+
 enum class ExcitationKind { stepped_sine, multisine, random, chirp, growing_noise, free_decay, closed_loop };
 
 inline const char* to_string(ExcitationKind k) {
@@ -79,12 +89,12 @@ struct SineSum {
   }
 };
 
-/// Linear sweep s(t) = A sin(2 pi (f0 t + (f1 - f0) t^2 / (2 T))) from f0 at t = 0 to f1 at t = T.
+/// Linear sweep s(t) = A sin(2 pi (f0 t + (f1 - f0) t^2 / (2 T)) + phase0) from f0 at t = 0 to f1 at t = T.
 struct LinearChirp {
-  double A = 0.0, f0_hz = 1.0, f1_hz = 1.0, T = 1.0;
+  double A = 0.0, f0_hz = 1.0, f1_hz = 1.0, T = 1.0, phase0 = 0.0;
   double derivative(double t, int order) const {
     const double rate = (f1_hz - f0_hz) / T;
-    const double phase = 2 * pi * (f0_hz * t + 0.5 * rate * t * t);
+    const double phase = 2 * pi * (f0_hz * t + 0.5 * rate * t * t) + phase0;
     const double dphase = 2 * pi * (f0_hz + rate * t), ddphase = 2 * pi * rate;
     switch (order) {
       case 0: return A * std::sin(phase);
@@ -212,10 +222,11 @@ struct BroadbandPlan {
   /// its DFT shows each line in one bin.
   double period_s() const { return duration_s - ramp(); }
   /// Lines k / period_s of the band (multisine, noise, closed-loop reference).
+  double first_line() const { return std::ceil(f_min_hz * period_s() - 1e-9); }
+  double line_count() const { return std::max(0.0, std::floor(f_max_hz * period_s() + 1e-9) - first_line() + 1); }
   std::vector<double> line_frequencies_hz() const {
     std::vector<double> f;
-    const double P = period_s();
-    for (double k = std::ceil(f_min_hz * P - 1e-9); k <= std::floor(f_max_hz * P + 1e-9); ++k) f.push_back(k / P);
+    for (double k = first_line(), n = line_count(); n > 0; ++k, --n) f.push_back(k / period_s());
     return f;
   }
   void validate() const;
@@ -248,13 +259,14 @@ inline void BroadbandPlan::validate() const {
                              " must be below half the sample_rate_hz (" + std::to_string(0.5 * sample_rate_hz) + ")");
   }
   if (uses_lines()) {
-    const std::size_t lines = line_frequencies_hz().size();
+    const double lines = line_count();   // counted, not listed: a huge band must not allocate before it is refused
     if (lines == 0)
       throw InvalidParameter(what + "band holds no frequency line k / (duration_s - ramp_s); widen the band or "
                              "lengthen the record");
     if (lines > max_lines)
-      throw InvalidParameter(what + "band holds " + std::to_string(lines) + " lines k / (duration_s - ramp_s), more than " +
-                             std::to_string(max_lines) + "; narrow the band or shorten the record");
+      throw InvalidParameter(what + "band holds " + std::to_string(std::size_t(lines)) +
+                             " lines k / (duration_s - ramp_s), more than " + std::to_string(max_lines) +
+                             "; narrow the band or shorten the record");
   }
   if (kind == ExcitationKind::closed_loop) {
     if (drive != Drive::force)
@@ -265,20 +277,20 @@ inline void BroadbandPlan::validate() const {
 }
 
 namespace detail {
-/// The true excitation of realisation `index` of a broadband plan; random draws from `rng`.
+/// The true excitation of one realisation of a broadband plan; random draws from `rng`.
 inline ExcitationSignal broadband_signal(const BroadbandPlan& plan, std::mt19937_64& rng) {
   ExcitationSignal s;
   s.envelope.ramp_s = plan.ramp();
   if (plan.kind == ExcitationKind::growing_noise) s.envelope.grow_s = plan.duration_s;
   if (plan.kind == ExcitationKind::free_decay) return s;   // no drive: an empty sine sum
+  std::uniform_real_distribution<double> uniform(0.0, 2 * pi);
   if (plan.kind == ExcitationKind::chirp) {
     s.shape = ExcitationSignal::chirp;
-    s.sweep = {plan.amplitude, plan.f_min_hz, plan.f_max_hz, plan.duration_s};
+    s.sweep = {plan.amplitude, plan.f_min_hz, plan.f_max_hz, plan.duration_s, uniform(rng)};   // realisations differ in phase
     return s;
   }
   const std::vector<double> f = plan.line_frequencies_hz();
   const double lines = double(f.size());
-  std::uniform_real_distribution<double> uniform(0.0, 2 * pi);
   std::normal_distribution<double> gauss(0.0, 1.0);
   const bool gaussian = plan.kind == ExcitationKind::random || plan.kind == ExcitationKind::growing_noise;
   for (double fk : f) {
@@ -289,7 +301,7 @@ inline ExcitationSignal broadband_signal(const BroadbandPlan& plan, std::mt19937
       s.sine_sum.a.push_back(plan.amplitude * std::hypot(c, d) / std::sqrt(lines));
       s.sine_sum.phase.push_back(std::atan2(c, d));
     } else {
-      // flat amplitude, random phase (Schroeder-free): rms = amplitude
+      // flat amplitude, uniformly random phase: rms = amplitude
       s.sine_sum.a.push_back(plan.amplitude * std::sqrt(2.0 / lines));
       s.sine_sum.phase.push_back(uniform(rng));
     }
@@ -334,17 +346,16 @@ std::string describe_model(double m, double M, const Damping& damping, const Sti
 
 /// Simulates one record of the virtual rig and measures it: the model (m, M, laws)
 /// driven by `e` from (z0, 0) at t = 0, sampled at `times`; every sensor channel
-/// gets its noise (in the order z, then force or a_base, y per sample, from `noise_rng`).
+/// gets its noise (in the order z, then force or a_base, y per sample, from `draw`).
 /// z_ref (closed loop) is the controller's command, known exactly, so it has none.
 /// `truth`, if given, receives the noise-free motion.
 template <class Damping, class Stiffness>
 Record measure_virtual_record(double m, double M, const Damping& damping, const Stiffness& stiffness,
                               const VirtualExcitation& e, const std::vector<double>& times, double z0,
-                              const IntegrationOptions& options, const Noise& noise, std::mt19937_64& noise_rng,
+                              const IntegrationOptions& options, const Noise& noise, NoiseSource& draw,
                               Trajectory* truth = nullptr) {
   Oscillator<Damping, Stiffness, VirtualExcitation> osc(m, damping, stiffness, e, M);
   Trajectory tr = simulate(osc, times, z0, 0.0, options);
-  std::normal_distribution<double> gauss(0.0, 1.0);
   const std::size_t n = times.size();
   Record r;
   r.drive = e.kind == VirtualExcitation::base ? Drive::base_acceleration : Drive::force;
@@ -356,12 +367,12 @@ Record measure_virtual_record(double m, double M, const Damping& damping, const 
   if (e.kind == VirtualExcitation::closed_loop) r.z_ref.resize(n);
   for (std::size_t i = 0; i < n; ++i) {
     const double t = times[i];
-    r.z[i] = tr.z[i] + noise.z_m * gauss(noise_rng);
+    r.z[i] = tr.z[i] + noise.z_m * draw();
     if (e.kind == VirtualExcitation::base) {
-      r.excitation[i] = e.signal.second_derivative(t) + noise.a_base_m_s2 * gauss(noise_rng);
-      r.y[i] = e.signal.value(t) + noise.z_m * gauss(noise_rng);
+      r.excitation[i] = e.signal.second_derivative(t) + noise.a_base_m_s2 * draw();
+      r.y[i] = e.signal.value(t) + noise.z_m * draw();
     } else {
-      r.excitation[i] = e.drive(t, tr.z[i], tr.v[i], m) + noise.force_N * gauss(noise_rng);
+      r.excitation[i] = e.drive(t, tr.z[i], tr.v[i], m) + noise.force_N * draw();
       if (e.kind == VirtualExcitation::closed_loop) r.z_ref[i] = e.signal.value(t);
     }
   }
@@ -391,7 +402,7 @@ std::vector<Record> virtual_stepped_sine(double m, double M, const Damping& damp
                                          const SteppedSinePlan& plan, const Noise& noise, unsigned seed) {
   plan.validate();
   noise.validate();
-  std::mt19937_64 rng(seed);
+  NoiseSource draw(seed);
   const std::vector<double> times = sample_times(plan.duration_s, plan.sample_rate_hz);
   std::vector<Record> records;
   for (double f : plan.frequencies_hz)
@@ -403,7 +414,7 @@ std::vector<Record> virtual_stepped_sine(double m, double M, const Damping& damp
       e.signal.envelope.ramp_s = plan.ramp_s;
       const double scale = plan.drive == Drive::force ? A / std::max(M * 1.0, 1e-30) : A;
       Record r = measure_virtual_record(m, M, damping, stiffness, e, times, 0.0,
-                                        detail::virtual_rig_tolerances(scale, w, m), noise, rng);
+                                        detail::virtual_rig_tolerances(scale, w, m), noise, draw);
       char name[96];
       std::snprintf(name, sizeof name, "f%.4g_a%.4g", f, A);
       r.name = name;
@@ -437,7 +448,7 @@ std::vector<Record> virtual_broadband(double m, double M, const Damping& damping
                                       std::vector<Trajectory>* truth = nullptr) {
   plan.validate();
   noise.validate();
-  std::mt19937_64 noise_rng(seed);
+  NoiseSource draw(seed);
   const std::vector<double> times = sample_times(plan.duration_s, plan.sample_rate_hz);
   const bool force = plan.drive == Drive::force;
   // free decay: the linearised natural frequency at the release amplitude (1 Hz without a spring)
@@ -463,7 +474,7 @@ std::vector<Record> virtual_broadband(double m, double M, const Damping& damping
     }
     const double z0 = plan.kind == ExcitationKind::free_decay ? (i % 2 ? -plan.amplitude : plan.amplitude) : 0.0;
     Trajectory tr;
-    Record r = measure_virtual_record(m, M, damping, stiffness, e, times, z0, options, noise, noise_rng, &tr);
+    Record r = measure_virtual_record(m, M, damping, stiffness, e, times, z0, options, noise, draw, &tr);
     char name[64];
     std::snprintf(name, sizeof name, "%s_%03zu", to_string(plan.kind), i);
     r.name = name;

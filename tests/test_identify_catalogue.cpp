@@ -1,0 +1,122 @@
+// The wider law catalogue through the identification loop: each new effect
+// (asymmetric damping, asymmetric stiffness) planted in the base model must be
+// found by identify<DefaultModel<>> from the default start laws - from
+// stepped-sine records and from multisine records - with its parameter within
+// 3 standard errors; clean broadband records of the base model must end with
+// no effect added. Small data sets (10 s at 300 Hz, 4-6 records).
+#include <catch2/catch.hpp>
+
+#include <nlharvest/nlharvest.hpp>
+
+#include <chrono>
+#include <map>
+#include <cmath>
+#include <string>
+
+using namespace nlh;
+
+namespace {
+constexpr double m_true = 2.0, M_true = 2.5, k_true = 1974.0, c1_true = 3.0, fs_true = 1.0;
+constexpr double c_a_true = 1.5;   // c+ = 4.5, c- = 1.5 N s/m
+constexpr double k2_true = 2e4;    // N/m^2: |k2 z| / k = 10% at z = 10 mm
+
+template <class Damping, class Stiffness>
+std::vector<Record> stepped_sine_records(const Damping& damping, const Stiffness& stiffness, unsigned seed) {
+  SteppedSinePlan plan;
+  plan.frequencies_hz = {4, 5, 6};
+  plan.amplitudes = {0.002, 0.004};
+  plan.duration_s = 10;
+  plan.sample_rate_hz = 300;
+  plan.ramp_s = 2;
+  return virtual_stepped_sine(m_true, M_true, damping, stiffness, plan, Noise{}, seed);
+}
+
+template <class Damping, class Stiffness>
+std::vector<Record> broadband_records(ExcitationKind kind, const Damping& damping, const Stiffness& stiffness,
+                                      unsigned seed) {
+  BroadbandPlan plan;
+  plan.kind = kind;
+  plan.f_min_hz = 2;
+  plan.f_max_hz = 10;
+  plan.amplitude = 1e-3;   // rms base displacement [m]
+  plan.records = 4;
+  plan.duration_s = 10;
+  plan.sample_rate_hz = 300;
+  plan.ramp_s = 1;
+  return virtual_broadband(m_true, M_true, damping, stiffness, plan, Noise{}, seed);
+}
+
+Identification<DefaultModel<>> identify_timed(const std::vector<Record>& records, const std::string& what) {
+  const auto t0 = std::chrono::steady_clock::now();
+  auto id = identify<DefaultModel<>>(make_dataset(records));
+  WARN(what << ": " << std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() << " s; added "
+            << (id.effects_added.empty() ? std::string("none") : id.effects_added.front()));
+  return id;
+}
+
+void check_found(const Identification<DefaultModel<>>& id, const std::string& effect, const std::string& parameter,
+                 double truth) {
+  INFO(summary(id));
+  REQUIRE(id.effects_added.size() >= 1);
+  CHECK(id.effects_added.front() == effect);
+  REQUIRE(id.after.parameters.count(parameter) == 1);
+  const auto& p = id.after.parameters.at(parameter);
+  WARN(parameter << " = " << p.value << " +- " << p.standard_error << " (true " << truth << "); held-out NRMSE "
+                 << id.before.errors.holdout << " -> " << id.after.errors.holdout << " %");
+  CHECK(std::abs(p.value - truth) <= 3.0 * p.standard_error);
+  CHECK(id.after.errors.holdout < id.before.errors.holdout);
+}
+
+const auto base_damping = Forces(LinearViscous{c1_true}, CoulombFriction{fs_true});
+const auto asymmetric_damping = Forces(LinearViscous{c1_true}, CoulombFriction{fs_true}, AsymmetricDamping{c_a_true});
+const auto base_spring = LinearSpring{k_true};
+const auto asymmetric_spring = Forces(LinearSpring{k_true}, AsymmetricStiffness{k2_true});
+}  // namespace
+
+TEST_CASE("asymmetric damping is found from stepped-sine records") {
+  const auto id = identify_timed(stepped_sine_records(asymmetric_damping, base_spring, 31), "asymmetric damping, stepped sine");
+  check_found(id, "asymmetric_damping", "asymmetric_damping.c_a", c_a_true);
+}
+
+TEST_CASE("asymmetric damping is found from multisine records") {
+  const auto id = identify_timed(broadband_records(ExcitationKind::multisine, asymmetric_damping, base_spring, 32),
+                                 "asymmetric damping, multisine");
+  check_found(id, "asymmetric_damping", "asymmetric_damping.c_a", c_a_true);
+}
+
+TEST_CASE("asymmetric stiffness is found from stepped-sine records") {
+  const auto id = identify_timed(stepped_sine_records(base_damping, asymmetric_spring, 33), "asymmetric stiffness, stepped sine");
+  check_found(id, "asymmetric_stiffness", "asymmetric_stiffness.k2", k2_true);
+}
+
+TEST_CASE("asymmetric stiffness is found from multisine records") {
+  const auto id = identify_timed(broadband_records(ExcitationKind::multisine, base_damping, asymmetric_spring, 34),
+                                 "asymmetric stiffness, multisine");
+  check_found(id, "asymmetric_stiffness", "asymmetric_stiffness.k2", k2_true);
+}
+
+namespace {
+void check_no_false_discovery(ExcitationKind kind, unsigned seed) {
+  const auto id = identify_timed(broadband_records(kind, base_damping, base_spring, seed),
+                                 std::string("base model, ") + to_string(kind));
+  INFO(summary(id));
+  CHECK(id.effects_added.empty());
+  CHECK(id.terms_dropped.empty());
+  CHECK_FALSE(id.unexplained_residual);
+  for (const auto& [name, truth] : std::map<std::string, double>{{"M", M_true}, {"linear_damping.c1", c1_true},
+                                                                 {"coulomb_friction.fs", fs_true},
+                                                                 {"linear_stiffness.k", k_true}}) {
+    const auto& p = id.after.parameters.at(name);
+    INFO(name << " = " << p.value << " +- " << p.standard_error);
+    CHECK(std::abs(p.value - truth) <= 3.0 * p.standard_error);
+  }
+}
+}  // namespace
+
+TEST_CASE("clean multisine records of the base model: no effect is added") {
+  check_no_false_discovery(ExcitationKind::multisine, 35);
+}
+
+TEST_CASE("clean band-limited noise records of the base model: no effect is added") {
+  check_no_false_discovery(ExcitationKind::random, 36);
+}
