@@ -1,0 +1,125 @@
+// The restoring-force surface of the residual: virtual-rig records from a base
+// model (linear damping + Coulomb + linear spring) with one planted effect,
+// the base model fitted by equation error; the surface must show the planted
+// effect's symmetry part, its growth exponent, and name the planted law as the
+// top candidate. A clean record must show nothing beyond the noise, and a law
+// with internal states must be skipped, not evaluated at (z, z').
+#include <catch2/catch.hpp>
+
+#include <nlharvest/nlharvest.hpp>
+#include <nlharvest/identify/residual_surface.hpp>
+
+#include <cmath>
+#include <string>
+
+using namespace nlh;
+
+namespace {
+constexpr double m_true = 2.0, M_true = 2.5, k_true = 1974.0, c1_true = 3.0, fs_true = 1.0;
+
+/// f = ca |z'|: even in the velocity (a force that pushes one way whichever way the mass moves).
+struct VelocityMagnitudeForce {
+  static constexpr std::string_view name = "velocity_magnitude_force";
+  double ca = 0.0;   // N s/m
+  Power power = Power::lost;
+  template <class V> void parameters(V&& visit) { visit("ca", ca, Bound::any); }
+  double force(double, double v) const { return ca * std::abs(v); }
+  double dforce_dz(double, double) const { return 0.0; }
+  double dforce_dv(double, double v) const { return v > 0 ? ca : (v < 0 ? -ca : 0.0); }
+  Describing describing(double Z, double w) const { return numerical_describing(*this, Z, w, 256); }
+};
+
+/// Stands in for a friction law with internal states: the surface must not evaluate it at (z, z').
+struct MemoryLaw {
+  static constexpr std::string_view name = "memory_law";
+  static constexpr int state_count = 1;
+  double sigma = 0.0;
+  Power power = Power::lost;
+  template <class V> void parameters(V&& visit) { visit("sigma", sigma, Bound::nonnegative); }
+  double force(double, double v) const { return sigma * v; }   // never called by the surface
+  double dforce_dz(double, double) const { return 0.0; }
+  double dforce_dv(double, double) const { return sigma; }
+  Describing describing(double, double) const { return {}; }
+};
+
+using TestModel = DefaultModel<VelocityMagnitudeForce, MemoryLaw>;
+
+template <class Extra>
+ResidualSurface surface_with(const Extra& extra, unsigned seed) {
+  SteppedSinePlan plan;
+  plan.frequencies_hz = {4, 5, 6};
+  plan.amplitudes = {0.002, 0.004};
+  plan.duration_s = 6;
+  plan.sample_rate_hz = 300;
+  plan.ramp_s = 1;
+  const auto records = virtual_stepped_sine(m_true, M_true, Forces(LinearViscous{c1_true}, CoulombFriction{fs_true}),
+                                            Forces(LinearSpring{k_true}, extra), plan, Noise{}, seed);
+  const DataSet d = make_dataset(records);
+  const EquationErrorData ee = equation_error_data(d, d.train);
+  TestModel model;
+  model.m = model.M = d.m;
+  for (const auto& law : default_start_laws()) model.set_active(std::size_t(TestModel::law_index(law)), true);
+  fit_equation_error(model, d, ee);
+  return residual_surface(model, d, ee);
+}
+
+void check_planted(const ResidualSurface& r, int part, char axis, double exponent, const std::string& law) {
+  INFO(describe(r));
+  REQUIRE(r.note.empty());
+  CHECK(r.beyond_noise);
+  CHECK(r.dominates);
+  CHECK(r.largest == part);
+  if (exponent > 0) CHECK(r.growth.axis == axis);
+  CHECK(std::abs(r.growth.exponent - exponent) <= 0.3);
+  REQUIRE(!r.candidates.empty());
+  CHECK(r.candidates.front().law == law);
+  CHECK(r.candidates.front().share >= 0.5);
+  REQUIRE(!proposed_candidates(r).empty());
+  CHECK(proposed_candidates(r).front().law == law);
+}
+}  // namespace
+
+TEST_CASE("residual surface: a law with internal states is detected by its state_count") {
+  STATIC_REQUIRE(has_internal_state_v<MemoryLaw>);
+  STATIC_REQUIRE(has_internal_state_v<Switchable<MemoryLaw>>);
+  STATIC_REQUIRE_FALSE(has_internal_state_v<CoulombFriction>);
+  STATIC_REQUIRE_FALSE(has_internal_state_v<Switchable<CubicSpring>>);
+}
+
+TEST_CASE("residual surface: planted cubic stiffness is odd in z, grows like z^3, and is named") {
+  check_planted(surface_with(CubicSpring{2e6}, 21), odd_z_even_v, 'z', 3.0, "cubic_stiffness");
+}
+
+TEST_CASE("residual surface: planted quadratic damping is odd in z', grows like z'^2, and is named") {
+  check_planted(surface_with(QuadraticViscous{20.0}, 22), even_z_odd_v, 'v', 2.0, "quadratic_damping");
+}
+
+TEST_CASE("residual surface: a planted constant force is even in z and z', constant, and is named") {
+  check_planted(surface_with(ForceOffset{0.5}, 23), even_z_even_v, 'v', 0.0, "force_offset");
+}
+
+TEST_CASE("residual surface: a planted force even in z' grows like |z'| and is named") {
+  check_planted(surface_with(VelocityMagnitudeForce{2.0}, 24), even_z_even_v, 'v', 1.0, "velocity_magnitude_force");
+}
+
+TEST_CASE("residual surface: a clean record shows nothing beyond the noise and proposes nothing") {
+  const ResidualSurface r = surface_with(NoForce{}, 25);
+  INFO(describe(r));
+  REQUIRE(r.note.empty());
+  CHECK_FALSE(r.dominates);
+  CHECK(proposed_candidates(r).empty());
+  for (const auto& c : r.candidates) CHECK(c.share < 0.3);
+  // the law with internal states is skipped, never projected
+  CHECK(std::find(r.skipped.begin(), r.skipped.end(), "memory_law") != r.skipped.end());
+  for (const auto& c : r.candidates) CHECK(c.law != "memory_law");
+  // the four parts add up to the missing surface wherever all reflections are filled
+  double parts_energy = 0, energy = 0;
+  for (const auto& cell : r.cells) {
+    if (!std::isfinite(cell.part_N[0])) continue;
+    double sum = 0;
+    for (double p : cell.part_N) sum += p, parts_energy += p * p;
+    energy += cell.missing_N * cell.missing_N;
+    CHECK(sum == Approx(cell.missing_N).margin(1e-12));
+  }
+  CHECK(parts_energy == Approx(energy).epsilon(1e-9));
+}
