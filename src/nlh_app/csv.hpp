@@ -18,7 +18,9 @@ namespace nlh::app {
 
 class CsvWriter {
  public:
-  CsvWriter(std::ostream& out, std::vector<std::string> columns) : out_(out), n_(columns.size()) {
+  /// blank_non_finite: a NaN is written as an empty field (a missing value), not as "nan".
+  CsvWriter(std::ostream& out, std::vector<std::string> columns, bool blank_non_finite = false)
+      : out_(out), n_(columns.size()), blank_(blank_non_finite) {
     for (std::size_t i = 0; i < columns.size(); ++i) out_ << (i ? "," : "") << columns[i];
     out_ << '\n';
   }
@@ -26,7 +28,8 @@ class CsvWriter {
     if (values.size() != n_) throw std::logic_error("CsvWriter: row has the wrong number of values");
     char buf[32];
     for (std::size_t i = 0; i < values.size(); ++i) {
-      std::snprintf(buf, sizeof buf, "%.10g", values[i]);
+      if (blank_ && !std::isfinite(values[i])) buf[0] = '\0';
+      else std::snprintf(buf, sizeof buf, "%.10g", values[i]);
       out_ << (i ? "," : "") << buf;
     }
     out_ << '\n';
@@ -35,6 +38,7 @@ class CsvWriter {
  private:
   std::ostream& out_;
   std::size_t n_;
+  bool blank_ = false;
 };
 
 using nlh::parse_table;

@@ -80,6 +80,71 @@ inline nlohmann::json diagnosis_json(const Diagnosis& g) {
           {"records", recs}};
 }
 
+inline nlohmann::json residual_surface_json(const ResidualSurface& r) {
+  if (!r.note.empty()) return {{"computed", false}, {"note", r.note}, {"sentence", describe(r)}};
+  nlohmann::json parts = nlohmann::json::object(), candidates = nlohmann::json::array(), proposed = nlohmann::json::array();
+  for (int k = 0; k < symmetry_part_count; ++k)
+    parts[symmetry_part_key(k)] = {{"share", num(r.part_share[k])}, {"signal_to_noise", num(r.part_signal_to_noise[k])}};
+  for (const auto& c : r.candidates) candidates.push_back({{"law", c.law}, {"share", num(c.share)}, {"parameters", c.parameters}});
+  for (const auto& c : proposed_candidates(r)) proposed.push_back({{"law", c.law}, {"share", num(c.share)}});
+  return {{"computed", true},
+          {"sentence", describe(r)},
+          {"grid", {{"bins_z", r.bins_z}, {"bins_v", r.bins_v}, {"z_center_m", num(r.z_center_m)}, {"z_span_m", num(r.z_span_m)},
+                    {"v_span_m_s", num(r.v_span_m_s)}, {"cells_filled", r.cells_filled}, {"min_count", r.options.min_count},
+                    {"samples", r.samples}, {"samples_outside", r.samples_outside}}},
+          {"residual_rms_N", num(r.residual_rms_N)},
+          {"surface_rms_N", num(r.surface_rms_N)},
+          {"missing_rms_N", num(r.missing_rms_N)},
+          {"noise_rms_N", num(r.noise_rms_N)},
+          {"signal_to_noise", num(r.signal_to_noise)},
+          {"beyond_noise", r.beyond_noise},
+          {"own_laws_share", num(r.own_laws_share)},
+          {"parts", parts},
+          {"largest_part", symmetry_part_key(r.largest)},
+          {"dominates", r.dominates},
+          {"growth", {{"part", symmetry_part_key(r.largest)}, {"axis", r.growth.axis == 'z' ? "z" : "z'"},
+                      {"exponent", num(r.growth.exponent)}, {"explained", num(r.growth.explained)}}},
+          {"candidates", candidates},
+          {"proposed", proposed},
+          {"skipped_internal_state", r.skipped},
+          {"where", {{"reversal_concentration", num(r.reversal_concentration)},
+                     {"extreme_concentration", num(r.extreme_concentration)},
+                     {"outer_concentration", num(r.outer_concentration)},
+                     {"forward_energy_share", num(r.forward_energy_share)},
+                     {"forward_sample_share", num(r.forward_sample_share)}}},
+          {"memory", {{"function_share", num(r.function_share)}, {"history_share", num(r.history_share)},
+                      {"history_chance", num(r.history_chance)}}}};
+}
+
+/// DIR/<stem>.csv (one row per cell) and, with plots, DIR/<stem>.png: the surface, what the
+/// model's own laws leave of it, and that remainder's four symmetry parts.
+inline void write_residual_surface(const std::filesystem::path& dir, const std::string& stem, const ResidualSurface& r,
+                                   const std::string& which, bool plots) {
+  if (!r.note.empty()) return;   // the report says why there is no surface
+  AtomicFile f(dir / (stem + ".csv"));
+  std::vector<std::string> cols{"z_m", "v_m_s", "count", "F_residual_N", "F_residual_se_N", "F_missing_N"};
+  for (int k = 0; k < symmetry_part_count; ++k) cols.push_back("F_" + symmetry_part_key(k) + "_N");
+  CsvWriter w(f.stream(), cols, true);
+  for (const SurfaceCell& c : r.cells)
+    w.row({c.z_m, c.v_m_s, double(c.count), c.F_N, c.se_N, c.missing_N, c.part_N[0], c.part_N[1], c.part_N[2], c.part_N[3]});
+  f.commit();
+  if (!plots) return;
+  const double hz = r.z_span_m / double(r.bins_z), hv = r.v_span_m_s / double(r.bins_v);
+  auto panel = [&](const std::string& title, auto value) {
+    MapPanel p{title, "z [m]", "z' [m/s]", {}, {}, {}, {}, {}};
+    for (const SurfaceCell& c : r.cells)
+      if (std::isfinite(value(c))) p.x.push_back(c.z_m), p.y.push_back(c.v_m_s), p.half_dx.push_back(hz),
+                                      p.half_dy.push_back(hv), p.value.push_back(value(c));
+    return p;
+  };
+  std::vector<MapPanel> panels{panel("residual force [N], " + which, [](const SurfaceCell& c) { return c.F_N; }),
+                               panel("left after re-fitting its own laws [N]", [](const SurfaceCell& c) { return c.missing_N; })};
+  for (int k = 0; k < symmetry_part_count; ++k)
+    panels.push_back(panel(symmetry_part_key(k) + " part [N], share " + detail::num(100 * r.part_share[k], "%.0f") + "%",
+                           [k](const SurfaceCell& c) { return c.part_N[k]; }));
+  plot_maps_png(dir / (stem + ".png"), panels, 2, 3);
+}
+
 inline nlohmann::json data_json(const DataSet& d) {
   nlohmann::json recs = nlohmann::json::array(), train = nlohmann::json::array(), hold = nlohmann::json::array();
   for (const auto& r : d.records) recs.push_back(r.name);
@@ -104,9 +169,11 @@ inline const char* nrmse_definition() {
          "force of the closed-loop simulation against the measured force";
 }
 
-/// Writes fits/<record>.csv, residual plots and report.json (last) into `out`.
+/// Writes fits/<record>.csv, residual plots, the residual surfaces (start model: residual_surface.*,
+/// final: residual_surface_after.*; either may be absent) and report.json (last) into `out`.
 inline void write_outputs(const std::string& out, const DataSet& d, const Evaluation& before, const Evaluation& after,
-                          const nlohmann::json& report, bool plots) {
+                          const nlohmann::json& report, bool plots, const ResidualSurface* surface_before = nullptr,
+                          const ResidualSurface* surface_after = nullptr) {
   namespace fs = std::filesystem;
   ensure_directory(out);
   ensure_directory(fs::path(out) / "fits");
@@ -146,6 +213,8 @@ inline void write_outputs(const std::string& out, const DataSet& d, const Evalua
     plot_png(fs::path(out) / "residual_after.png",
              {Panel{"output residual z_{sim} - z, final model", "t [s]", "residual [m]", ra, false, false, "set key outside"}}, 1000, 480);
   }
+  if (surface_before) write_residual_surface(out, "residual_surface", *surface_before, "start model", plots);
+  if (surface_after) write_residual_surface(out, "residual_surface_after", *surface_after, "final model", plots);
   write_file_atomically(fs::path(out) / "report.json", report.dump(2) + "\n");
 }
 
@@ -242,6 +311,7 @@ inline int identify_main(const IdentifyArgs& a) {
     before.m = after.m = d.m;
     const Evaluation eb = evaluate(before, d, a.threads), ea = evaluate(after, d, a.threads);
     const Diagnosis gb = diagnose(before, d, eb, &d.holdout), ga = diagnose(after, d, ea, &d.holdout);
+    const ResidualSurface sa = residual_surface(after, d, equation_error_data(d, d.holdout));
     nlohmann::json rep = old;
     rep["mode"] = "validate";
     rep["validated_report"] = a.validate;
@@ -250,15 +320,18 @@ inline int identify_main(const IdentifyArgs& a) {
     rep["error_after"] = errors_json(ea.errors);
     rep["diagnosis_before"] = diagnosis_json(gb);
     rep["diagnosis_after"] = diagnosis_json(ga);
+    rep["residual_surface_after"] = residual_surface_json(sa);
+    rep.erase("residual_surface_before");   // of the fit's data, not of these records
     rep["steps"] = nlohmann::json::array();
     rep["unexplained_residual"] = ga.residual_to_noise > IdentifyOptions{}.unexplained_ratio;
     rep["notes"] = {"validation: the fitted models were evaluated on these records without refitting; every record "
                     "is held-out data (train errors are null)"};
-    write_outputs(a.out, d, eb, ea, rep, a.plots);
+    write_outputs(a.out, d, eb, ea, rep, a.plots, nullptr, &sa);
     std::cout << "validated " << a.validate << " on " << d.size() << " record(s)\n"
               << "  start model: " << detail::errors_line(eb.errors) << "\n"
               << "  final model: " << detail::errors_line(ea.errors) << "\n"
               << "  final residual " << detail::num(ga.residual_to_noise, "%.3g") << " x the noise floor\n"
+              << "  final model " << describe(sa) << "\n"
               << "wrote " << a.out << "/report.json, " << a.out << "/fits/*.csv\n";
     return 0;
   }
@@ -277,6 +350,8 @@ inline int identify_main(const IdentifyArgs& a) {
   }
   o.output_error.threads = a.threads;
   const Identification<IdModel> id = identify<IdModel>(d, o);
+  const EquationErrorData ee = equation_error_data(d, d.train);
+  const ResidualSurface sb = residual_surface(id.before.model, d, ee), sa = residual_surface(id.after.model, d, ee);
 
   nlohmann::json steps = nlohmann::json::array();
   for (const Step& s : id.steps)
@@ -308,11 +383,13 @@ inline int identify_main(const IdentifyArgs& a) {
       {"steps", steps},
       {"diagnosis_before", diagnosis_json(id.diagnosis_before)},
       {"diagnosis_after", diagnosis_json(id.diagnosis_after)},
+      {"residual_surface_before", residual_surface_json(sb)},
+      {"residual_surface_after", residual_surface_json(sa)},
       {"unexplained_residual", id.unexplained_residual},
       {"timing", {{"seconds", id.seconds}, {"simulations", id.simulations}}}};
-  write_outputs(a.out, d, id.before.evaluation, id.after.evaluation, rep, a.plots);
-  std::cout << summary(id) << "wrote " << a.out << "/report.json, " << a.out << "/fits/*.csv, " << a.out
-            << "/residual_before.png, " << a.out << "/residual_after.png\n";
+  write_outputs(a.out, d, id.before.evaluation, id.after.evaluation, rep, a.plots, &sb, &sa);
+  std::cout << summary(id, "start model " + describe(sb), "final model " + describe(sa)) << "wrote " << a.out << "/report.json, " << a.out << "/fits/*.csv, " << a.out
+            << "/residual_before.png, " << a.out << "/residual_after.png, " << a.out << "/residual_surface{,_after}.{csv,png}\n";
   return 0;
 }
 

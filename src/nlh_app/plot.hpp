@@ -1,7 +1,10 @@
 // PNG plots through gnuplot (gnuplot-iostream). A figure is panels of line series.
 #pragma once
+#include <boost/tuple/tuple.hpp>
 #include <gnuplot-iostream.h>
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <string>
 #include <utility>
@@ -53,6 +56,45 @@ inline void plot_png(const std::filesystem::path& path, const std::vector<Panel>
     }
     if (panels.size() > 1) gp << "unset multiplot\n";
     gp << "set output\n";
+  }  // closing the pipe waits for gnuplot to finish
+  std::error_code ec;
+  if (!std::filesystem::exists(temp)) throw InputError(path.string() + ": gnuplot did not write the plot");
+  std::filesystem::rename(temp, path, ec);
+  if (ec) throw InputError(path.string() + ": cannot rename plot into place: " + ec.message());
+}
+
+/// A map of values on rectangular cells (a binned surface); empty cells are simply not listed.
+struct MapPanel {
+  std::string title, xlabel, ylabel;
+  std::vector<double> x, y, half_dx, half_dy, value;   // cell centre, half widths, colour value
+};
+
+/// Draws maps in a rows x columns grid into a PNG with one symmetric blue-white-red colour scale
+/// (+- the largest |value| over all panels, so the panels compare); temporary name, then renamed.
+inline void plot_maps_png(const std::filesystem::path& path, const std::vector<MapPanel>& panels, int rows, int columns,
+                          int width = 1500, int height = 900) {
+  double vmax = 0;
+  for (const MapPanel& p : panels)
+    for (double v : p.value) vmax = std::max(vmax, std::abs(v));
+  if (!(vmax > 0)) vmax = 1;
+  const std::filesystem::path temp = path.string() + ".tmp.png";
+  {
+    Gnuplot gp("gnuplot");
+    gp << "set terminal pngcairo size " << width << "," << height << " enhanced font 'Sans,10'\n";
+    gp << "set output '" << temp.string() << "'\n";
+    gp << "set multiplot layout " << rows << "," << columns << "\n";
+    for (const MapPanel& p : panels) {
+      gp << "reset\nset palette defined (-1 '#2166ac', 0 '#f7f7f7', 1 '#b2182b')\n";
+      gp << "set cbrange [" << -vmax << ":" << vmax << "]\nset grid front\n";
+      gp << "set title \"" << p.title << "\" noenhanced\nset xlabel \"" << p.xlabel << "\"\nset ylabel \"" << p.ylabel << "\"\n";
+      gp << "plot '-' using 1:2:3:4:5 with boxxyerror fs solid 1.0 noborder lc palette notitle\n";
+      std::vector<boost::tuple<double, double, double, double, double>> rows_of_cells;
+      for (std::size_t i = 0; i < p.value.size(); ++i)
+        rows_of_cells.emplace_back(p.x[i], p.y[i], p.half_dx[i], p.half_dy[i], p.value[i]);
+      if (rows_of_cells.empty()) rows_of_cells.emplace_back(0.0, 0.0, 0.0, 0.0, 0.0);
+      gp.send1d(rows_of_cells);
+    }
+    gp << "unset multiplot\nset output\n";
   }  // closing the pipe waits for gnuplot to finish
   std::error_code ec;
   if (!std::filesystem::exists(temp)) throw InputError(path.string() + ": gnuplot did not write the plot");

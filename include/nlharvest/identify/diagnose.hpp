@@ -18,6 +18,7 @@
 #include "dataset.hpp"
 #include "model.hpp"
 #include "output_error.hpp"
+#include "residual_surface.hpp"   // the residual's restoring-force surface, part of the diagnosis
 
 namespace nlh {
 

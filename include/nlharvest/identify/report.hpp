@@ -43,14 +43,17 @@ inline std::string diagnosis_block(const Diagnosis& g) {
 }
 }  // namespace detail
 
-/// Multi-line summary: errors and parameters before and after, every step and its decision.
+/// Multi-line summary: errors and parameters before and after, every step and its decision;
+/// `start_surface` / `final_surface` (describe() of the residual surfaces) follow each model's diagnosis.
 template <class Model>
-std::string summary(const Identification<Model>& id) {
+std::string summary(const Identification<Model>& id, const std::string& start_surface = "",
+                    const std::string& final_surface = "") {
   std::ostringstream s;
   s << "NRMSE = 100 rms(z_sim - z) / rms(z - mean z), pooled over samples\n";
   for (const auto& n : id.notes) s << "note: " << n << "\n";
   s << "\nstart model: " << detail::errors_line(id.before.errors) << "\n" << detail::parameters_block(id.before.parameters);
   s << "  diagnosis of the start model:\n" << detail::diagnosis_block(id.diagnosis_before);
+  if (!start_surface.empty()) s << "    " << start_surface << "\n";
   int round = -1;
   for (const Step& st : id.steps) {
     if (st.step != round) s << "\nround " << st.step << ":\n", round = st.step;
@@ -64,6 +67,7 @@ std::string summary(const Identification<Model>& id) {
   }
   s << "\nfinal model: " << detail::errors_line(id.after.errors) << "\n" << detail::parameters_block(id.after.parameters);
   s << "  diagnosis of the final model:\n" << detail::diagnosis_block(id.diagnosis_after);
+  if (!final_surface.empty()) s << "    " << final_surface << "\n";
   s << "\neffects added: ";
   if (id.effects_added.empty()) s << "none";
   for (std::size_t i = 0; i < id.effects_added.size(); ++i) s << (i ? ", " : "") << id.effects_added[i];

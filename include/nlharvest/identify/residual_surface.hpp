@@ -76,6 +76,7 @@ struct ResidualSurfaceOptions {
   double dominant_share = 0.5;     // a part holding this share of the surface energy dominates
   double propose_share = 0.3;      // a law explaining this share of the surface is proposed
   double concentration = 2.0;      // a location holding this multiple of its sample share is named
+  double memory_share = 0.25;      // travel since the last reversal explaining this share of the scatter: memory
   // Low-pass the model's forces along the record with the filter that made z'' and the drive, as
   // the measured forces were: otherwise a set-valued law's jump, which the filtered drive shows
   // smeared over the filter's width, leaves its own shape in the surface at every reversal.
@@ -132,7 +133,8 @@ struct ResidualSurface {
   double extreme_concentration = 0;           // |z - centre| > 0.8 z_span
   double outer_concentration = 0;             // outside radius 0.7 of the normalised phase plane (large amplitude)
   double forward_energy_share = 0.5, forward_sample_share = 0.5;   // while z' > 0
-  double history_share = 0;         // of the scatter inside cells, explained by the travel since the last reversal
+  double history_share = 0;         // of the scatter inside cells (slope across the cell removed), explained by
+                                    // the travel since the last reversal
   double history_chance = 0;        // what that share is by chance (cells / samples)
   ResidualSurfaceOptions options;
 };
@@ -401,26 +403,36 @@ inline void locate(const SurfaceSamples& s, ResidualSurface& out) {
 }
 
 /// Scatter inside the cells: the share of the residual that is a function of (z, z'), and the
-/// share of what scatters that the travel since the last velocity reversal explains (memory).
+/// share of what scatters that the travel since the last velocity reversal explains beyond the
+/// surface's own slope across the cell and a mass error (memory: the same (z, z') reached from
+/// another reversal).
 inline void memory(const SurfaceSamples& s, ResidualSurface& out) {
-  const std::size_t nc = out.cells.size();
-  std::vector<double> n(nc, 0), se(nc, 0), ss(nc, 0), sse(nc, 0), sss(nc, 0), see(nc, 0);
+  using Mat6 = Eigen::Matrix<double, 6, 6>;   // moments of [1, u, w, z'', travel, e] per cell
+  std::vector<Mat6> moments(out.cells.size(), Mat6::Zero());
   for (std::size_t i = 0; i < s.e.size(); ++i) {
     if (s.cell[i] < 0 || !std::isfinite(out.cells[std::size_t(s.cell[i])].F_N)) continue;
-    const std::size_t c = std::size_t(s.cell[i]);
-    n[c] += 1, se[c] += s.e[i], ss[c] += s.travel[i];
-    sse[c] += s.e[i] * s.travel[i], sss[c] += s.travel[i] * s.travel[i], see[c] += s.e[i] * s.e[i];
+    Eigen::Matrix<double, 6, 1> x;
+    x << 1.0, s.u[i], s.w[i], s.data->samples[i].a, s.travel[i], s.e[i];
+    moments[std::size_t(s.cell[i])] += x * x.transpose();
   }
-  double all = 0, function = 0, scatter = 0, explained = 0, samples = 0;
-  for (std::size_t c = 0; c < nc; ++c) {
-    if (n[c] < 2) continue;
-    const double me = se[c] / n[c], ms = ss[c] / n[c];
-    const double See = see[c] - n[c] * me * me, Sss = sss[c] - n[c] * ms * ms, Ses = sse[c] - n[c] * me * ms;
-    all += see[c], function += n[c] * me * me, scatter += See, samples += n[c];
-    if (Sss > 0) explained += Ses * Ses / Sss;
+  // residual sum of squares of e regressed on the first k regressors, in one cell
+  const auto rss = [](const Mat6& m, int k) {
+    const Eigen::MatrixXd A = m.topLeftCorner(k, k);
+    const Eigen::VectorXd b = m.block(0, 5, k, 1);
+    const Eigen::VectorXd x = A.completeOrthogonalDecomposition().solve(b);
+    return std::max(0.0, m(5, 5) - b.dot(x));
+  };
+  double all = 0, scatter = 0, known = 0, with_travel = 0, samples = 0;
+  for (const Mat6& m : moments) {
+    if (m(0, 0) < 6) continue;
+    all += m(5, 5);
+    scatter += rss(m, 1);
+    known += rss(m, 4);
+    with_travel += rss(m, 5);
+    samples += m(0, 0);
   }
-  out.function_share = all > 0 ? function / all : 0.0;
-  out.history_share = scatter > 0 ? std::clamp(explained / scatter, 0.0, 1.0) : 0.0;
+  out.function_share = all > 0 ? std::clamp(1.0 - scatter / all, 0.0, 1.0) : 0.0;
+  out.history_share = known > 0 ? std::clamp(1.0 - with_travel / known, 0.0, 1.0) : 0.0;
   out.history_chance = samples > 0 ? double(out.cells_filled) / samples : 0.0;
 }
 
@@ -656,7 +668,7 @@ inline std::string where_phrase(const ResidualSurface& r) {
   if (r.function_share < 0.5)
     s += (s.empty() ? "" : "; ") + std::string("only ") + share_text(r.function_share) +
          " of the residual energy is a function of (z, z')";
-  if (r.history_share > std::max(0.1, 3 * r.history_chance))
+  if (r.history_share >= r.options.memory_share && r.history_share > 5 * r.history_chance)
     s += (s.empty() ? "" : "; ") + std::string("at the same (z, z') it depends on the travel since the last velocity reversal (") +
          share_text(r.history_share) + " of the scatter, " + share_text(r.history_chance) + " by chance): memory, as in hysteresis";
   return s;
