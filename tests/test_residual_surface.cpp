@@ -9,8 +9,16 @@
 #include <nlharvest/nlharvest.hpp>
 #include <nlharvest/identify/residual_surface.hpp>
 
+#include <unistd.h>
+
 #include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
 #include <string>
+#include <vector>
+
+#include "nlh_app/identify_app.hpp"
 
 using namespace nlh;
 
@@ -45,7 +53,7 @@ struct MemoryLaw {
 using TestModel = DefaultModel<VelocityMagnitudeForce, MemoryLaw>;
 
 template <class Extra>
-ResidualSurface surface_with(const Extra& extra, unsigned seed) {
+DataSet records_with(const Extra& extra, unsigned seed) {
   SteppedSinePlan plan;
   plan.frequencies_hz = {4, 5, 6};
   plan.amplitudes = {0.002, 0.004};
@@ -54,13 +62,22 @@ ResidualSurface surface_with(const Extra& extra, unsigned seed) {
   plan.ramp_s = 1;
   const auto records = virtual_stepped_sine(m_true, M_true, Forces(LinearViscous{c1_true}, CoulombFriction{fs_true}),
                                             Forces(LinearSpring{k_true}, extra), plan, Noise{}, seed);
-  const DataSet d = make_dataset(records);
-  const EquationErrorData ee = equation_error_data(d, d.train);
+  return make_dataset(records);
+}
+
+TestModel base_model(const DataSet& d, const EquationErrorData& ee) {
   TestModel model;
   model.m = model.M = d.m;
   for (const auto& law : default_start_laws()) model.set_active(std::size_t(TestModel::law_index(law)), true);
   fit_equation_error(model, d, ee);
-  return residual_surface(model, d, ee);
+  return model;
+}
+
+template <class Extra>
+ResidualSurface surface_with(const Extra& extra, unsigned seed) {
+  const DataSet d = records_with(extra, seed);
+  const EquationErrorData ee = equation_error_data(d, d.train);
+  return residual_surface(base_model(d, ee), d, ee);
 }
 
 void check_planted(const ResidualSurface& r, int part, char axis, double exponent, const std::string& law) {
@@ -122,4 +139,50 @@ TEST_CASE("residual surface: a clean record shows nothing beyond the noise and p
     CHECK(sum == Approx(cell.missing_N).margin(1e-12));
   }
   CHECK(parts_energy == Approx(energy).epsilon(1e-9));
+}
+
+TEST_CASE("residual surface: too few samples give a note, not a crash or a NaN; bad options are named") {
+  const DataSet d = records_with(NoForce{}, 26);
+  EquationErrorData ee = equation_error_data(d, d.train);
+  const TestModel model = base_model(d, ee);
+  ee.samples.resize(40);
+  const ResidualSurface r = residual_surface(model, d, ee);
+  CHECK(r.note.find("40 moving samples") != std::string::npos);
+  CHECK(describe(r).find("not computed") != std::string::npos);
+  CHECK(proposed_candidates(r).empty());
+  ResidualSurfaceOptions odd;
+  odd.max_bins = 15;
+  CHECK_THROWS_WITH(residual_surface(model, d, ee, odd), Catch::Contains("max_bins"));
+}
+
+TEST_CASE("residual surface: the app writes one CSV row per cell (empty cells blank), the PNG and the report entry") {
+  const DataSet d = records_with(CubicSpring{2e6}, 27);
+  const EquationErrorData ee = equation_error_data(d, d.train);
+  const ResidualSurface r = residual_surface(base_model(d, ee), d, ee);
+  REQUIRE(r.note.empty());
+  const auto dir = std::filesystem::temp_directory_path() / ("nlh_surface_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  app::write_residual_surface(dir, "residual_surface", r, "start model", true);
+  std::ifstream csv(dir / "residual_surface.csv");
+  std::string header, line;
+  std::getline(csv, header);
+  CHECK(header == "z_m,v_m_s,count,F_residual_N,F_residual_se_N,F_missing_N,F_odd_z_odd_v_N,F_odd_z_even_v_N,"
+                  "F_even_z_odd_v_N,F_even_z_even_v_N");
+  std::size_t rows = 0, empty = 0;
+  while (std::getline(csv, line)) {
+    ++rows;
+    std::vector<std::string> fields;
+    std::stringstream in(line);
+    for (std::string f; std::getline(in, f, ',');) fields.push_back(f);
+    if (fields.size() < 4 || fields[3].empty()) ++empty;   // F_residual_N blank: a cell with too few samples
+    CHECK(line.find("nan") == std::string::npos);
+  }
+  CHECK(rows == r.bins_z * r.bins_v);
+  CHECK(empty == rows - r.cells_filled);
+  CHECK(std::filesystem::file_size(dir / "residual_surface.png") > 1000);
+  const nlohmann::json j = app::residual_surface_json(r);
+  CHECK(j["sentence"] == describe(r));
+  CHECK(j["largest_part"] == "odd_z_even_v");
+  CHECK(j["proposed"][0]["law"] == "cubic_stiffness");
+  std::filesystem::remove_all(dir);
 }

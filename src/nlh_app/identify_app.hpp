@@ -96,6 +96,7 @@ inline nlohmann::json residual_surface_json(const ResidualSurface& r) {
           {"surface_rms_N", num(r.surface_rms_N)},
           {"missing_rms_N", num(r.missing_rms_N)},
           {"noise_rms_N", num(r.noise_rms_N)},
+          {"noise_inflation", num(r.noise_inflation)},
           {"signal_to_noise", num(r.signal_to_noise)},
           {"beyond_noise", r.beyond_noise},
           {"own_laws_share", num(r.own_laws_share)},

@@ -27,6 +27,7 @@
 #include "dataset.hpp"
 #include "equation_error.hpp"
 #include "model.hpp"
+#include "output_error.hpp"
 
 namespace nlh {
 
@@ -117,6 +118,7 @@ struct ResidualSurface {
   double surface_rms_N = 0;         // rms of the filled cells' means
   double missing_rms_N = 0;         // rms of what the model's own laws, re-fitted on the surface, leave of it
   double noise_rms_N = 0;           // rms of the cell means' standard errors
+  double noise_inflation = 1;       // their variance factor for residuals correlated in time (the filter's)
   double signal_to_noise = 0;       // missing energy / noise energy (about 1: what is missing is noise)
   double function_share = 0;        // share of the residual energy that is a function of (z, z')
   double part_share[symmetry_part_count] = {0, 0, 0, 0};          // of the reflected missing surface's energy
@@ -257,6 +259,17 @@ inline void fill_cells(const SurfaceSamples& s, ResidualSurface& out) {
     cell.se_N = std::sqrt(var / n);
     ++out.cells_filled;
   }
+  // the filter correlates neighbouring samples: a cell mean averages fewer independent ones
+  Eigen::VectorXd deviation = Eigen::VectorXd::Zero(Eigen::Index(s.e.size()));
+  std::vector<std::size_t> offsets{0};
+  for (std::size_t i = 0; i < s.e.size(); ++i) {
+    if (i > 0 && s.data->samples[i].record != s.data->samples[i - 1].record) offsets.push_back(i);
+    if (s.cell[i] >= 0 && std::isfinite(out.cells[std::size_t(s.cell[i])].F_N))
+      deviation[Eigen::Index(i)] = s.e[i] - out.cells[std::size_t(s.cell[i])].F_N;
+  }
+  offsets.push_back(s.e.size());
+  out.noise_inflation = std::max(1.0, autocorrelation_inflation(deviation, offsets));
+  for (SurfaceCell& cell : out.cells) cell.se_N *= std::sqrt(out.noise_inflation);
 }
 
 /// Means over each filled cell of a per-sample quantity (NaN for empty cells).
@@ -492,7 +505,7 @@ inline SurfaceGrowth fit_growth(const SurfaceSamples& s, const ResidualSurface& 
       if (share > g.explained) g = {axis, 0.1 * k, share};
     }
   const double centre = g.exponent;
-  for (double p = std::max(0.0, centre - 0.1); p <= centre + 0.1 + 1e-9; p += 0.02) {
+  for (double p = std::max(0.0, centre - 0.1); p <= std::min(6.0, centre + 0.1) + 1e-9; p += 0.02) {
     const double share = share_at(g.axis, p);
     if (share > g.explained) g.exponent = p, g.explained = share;
   }
