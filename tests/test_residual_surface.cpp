@@ -80,7 +80,9 @@ ResidualSurface surface_with(const Extra& extra, unsigned seed) {
   return residual_surface(base_model(d, ee), d, ee);
 }
 
-void check_planted(const ResidualSurface& r, int part, char axis, double exponent, const std::string& law) {
+// parameter: the planted amplitude, which the least-squares fit on the surface must recover to 10%
+void check_planted(const ResidualSurface& r, int part, char axis, double exponent, const std::string& law,
+                   const std::string& parameter, double value) {
   INFO(describe(r));
   REQUIRE(r.note.empty());
   CHECK(r.beyond_noise);
@@ -93,6 +95,10 @@ void check_planted(const ResidualSurface& r, int part, char axis, double exponen
   CHECK(r.candidates.front().share >= 0.5);
   REQUIRE(!proposed_candidates(r).empty());
   CHECK(proposed_candidates(r).front().law == law);
+  REQUIRE(r.candidates.front().parameters.count(parameter) == 1);
+  CHECK(r.candidates.front().parameters.at(parameter) == Approx(value).epsilon(0.1));
+  WARN(law << ": surface estimate " << parameter << " = " << r.candidates.front().parameters.at(parameter) << " (planted "
+            << value << "), growth exponent " << r.growth.exponent << "; " << describe(r));
 }
 }  // namespace
 
@@ -104,19 +110,22 @@ TEST_CASE("residual surface: a law with internal states is detected by its state
 }
 
 TEST_CASE("residual surface: planted cubic stiffness is odd in z, grows like z^3, and is named") {
-  check_planted(surface_with(CubicSpring{2e6}, 21), odd_z_even_v, 'z', 3.0, "cubic_stiffness");
+  check_planted(surface_with(CubicSpring{2e6}, 21), odd_z_even_v, 'z', 3.0, "cubic_stiffness",
+                "cubic_stiffness.k3", 2e6);
 }
 
 TEST_CASE("residual surface: planted quadratic damping is odd in z', grows like z'^2, and is named") {
-  check_planted(surface_with(QuadraticViscous{20.0}, 22), even_z_odd_v, 'v', 2.0, "quadratic_damping");
+  check_planted(surface_with(QuadraticViscous{20.0}, 22), even_z_odd_v, 'v', 2.0, "quadratic_damping",
+                "quadratic_damping.c2", 20.0);
 }
 
 TEST_CASE("residual surface: a planted constant force is even in z and z', constant, and is named") {
-  check_planted(surface_with(ForceOffset{0.5}, 23), even_z_even_v, 'v', 0.0, "force_offset");
+  check_planted(surface_with(ForceOffset{0.5}, 23), even_z_even_v, 'v', 0.0, "force_offset", "force_offset.f0", 0.5);
 }
 
 TEST_CASE("residual surface: a planted force even in z' grows like |z'| and is named") {
-  check_planted(surface_with(VelocityMagnitudeForce{2.0}, 24), even_z_even_v, 'v', 1.0, "velocity_magnitude_force");
+  check_planted(surface_with(VelocityMagnitudeForce{2.0}, 24), even_z_even_v, 'v', 1.0, "velocity_magnitude_force",
+                "velocity_magnitude_force.ca", 2.0);
 }
 
 TEST_CASE("residual surface: a clean record shows nothing beyond the noise and proposes nothing") {

@@ -1,16 +1,22 @@
 // The restoring-force surface of the residual (Masri and Caughey, 1979): the
 // equation-error force residual e = drive - M z'' - sum f(z, z') (on the same
-// filtered motion the equation error uses) binned over the phase plane
-// (z, z'), split into its four symmetry parts (odd/even in z x odd/even in z')
-// by reflecting the grid. The shape is read before any candidate is fitted:
-// which part dominates, how it grows (a power law of z or z' fitted with the
-// model's own laws free, since they have already absorbed part of the missing
-// force), and what share of the surface each law of the model explains (linear
-// least squares of its amplitude parameters on the surface). Laws with
+// filtered motion and samples the equation error uses; the model's forces are
+// low-passed along each record like the measured drive and z'', see
+// ResidualSurfaceOptions::filter_law_forces) binned over the phase plane
+// (z, z'), the grid reflected about the middle of the travel and z' = 0 to
+// split it into four symmetry parts (odd/even in z x odd/even in z').
+// First the model's own parameters (M, the active laws' amplitudes) are
+// re-fitted on the surface: a fit elsewhere leaves parameter offsets that no
+// new law should be credited with. What is left is read before any candidate
+// is fitted: which part dominates and beyond the noise (cell-mean standard
+// errors), how it grows (a power law of z or z' with the own laws free), what
+// share of it each other law of the model explains (linear least squares of
+// its amplitudes on the surface, a single shape parameter scanned over a
+// data-scaled grid), and where the residual lives (velocity reversals,
+// displacement extremes, large amplitude, one direction of motion). Laws with
 // internal states (friction with memory) are not functions of (z, z') and are
-// skipped; memory shows instead as scatter inside the cells that depends on
-// the travel since the last velocity reversal, and as concentration at
-// reversals. describe() says all of it in one sentence.
+// skipped; memory shows instead as scatter inside the cells that the travel
+// since the last velocity reversal explains. describe() says it in one sentence.
 #pragma once
 #include <Eigen/Dense>
 
@@ -82,6 +88,11 @@ struct ResidualSurfaceOptions {
   // the measured forces were: otherwise a set-valued law's jump, which the filtered drive shows
   // smeared over the filter's width, leaves its own shape in the surface at every reversal.
   bool filter_law_forces = true;
+  // Fits of laws to the surface weigh each cell by its samples, so a share is a share of the
+  // residual's energy (as the equation error counts it); false: every cell alike (the phase plane
+  // uniformly, rare large-amplitude cells as much as the crowded ones). The symmetry parts always
+  // weigh cells alike: only then are the four parts orthogonal.
+  bool count_weighted_fits = true;
 };
 
 struct SurfaceCell {
@@ -295,9 +306,17 @@ inline std::vector<double> symmetry_part(const std::vector<double>& f, std::size
   return out;
 }
 
-/// Share of the energy of y (over the cells where y is finite) explained by least squares on the columns.
+/// Weight of each cell in the fits of laws to the surface (see ResidualSurfaceOptions::count_weighted_fits).
+inline std::vector<double> fit_weights(const ResidualSurface& out) {
+  std::vector<double> w;
+  for (const SurfaceCell& c : out.cells) w.push_back(out.options.count_weighted_fits ? double(c.count) : 1.0);
+  return w;
+}
+
+/// Share of the weighted energy of y (over the cells where y is finite) explained by weighted
+/// least squares on the columns.
 inline double explained_share(const std::vector<double>& y, const std::vector<std::vector<double>>& columns,
-                              Eigen::VectorXd* coefficients = nullptr) {
+                              const std::vector<double>& weights, Eigen::VectorXd* coefficients = nullptr) {
   std::vector<std::size_t> rows;
   for (std::size_t c = 0; c < y.size(); ++c) {
     bool ok = std::isfinite(y[c]);
@@ -307,8 +326,9 @@ inline double explained_share(const std::vector<double>& y, const std::vector<st
   Eigen::VectorXd b(Eigen::Index(rows.size()));
   Eigen::MatrixXd A(Eigen::Index(rows.size()), Eigen::Index(columns.size()));
   for (std::size_t r = 0; r < rows.size(); ++r) {
-    b[Eigen::Index(r)] = y[rows[r]];
-    for (std::size_t k = 0; k < columns.size(); ++k) A(Eigen::Index(r), Eigen::Index(k)) = columns[k][rows[r]];
+    const double sw = std::sqrt(weights[rows[r]]);
+    b[Eigen::Index(r)] = sw * y[rows[r]];
+    for (std::size_t k = 0; k < columns.size(); ++k) A(Eigen::Index(r), Eigen::Index(k)) = sw * columns[k][rows[r]];
   }
   const double total = b.squaredNorm();
   if (!(total > 0)) return 0.0;
@@ -452,12 +472,20 @@ inline void memory(const SurfaceSamples& s, ResidualSurface& out) {
 /// Share of what the model's own laws leave of the surface that a candidate explains, its amplitudes
 /// bounded as the law bounds them (an amplitude fitted below its bound is removed and the rest refitted).
 inline double candidate_share(const std::vector<double>& F, const std::vector<std::vector<double>>& own, double own_share,
-                              LawColumns cand, std::map<std::string, double>& amplitudes) {
+                              const std::vector<double>& weights, LawColumns cand, std::map<std::string, double>& amplitudes) {
+  // an amplitude whose surface an own law already has (cosine > 0.995, as the loop pins them) is left at 0
+  for (std::size_t k = cand.cells.size(); k-- > 0;) {
+    if (explained_share(cand.cells[k], own, weights) <= 0.995 * 0.995) continue;
+    amplitudes[cand.names[k]] = 0.0;
+    cand.cells.erase(cand.cells.begin() + long(k));
+    cand.names.erase(cand.names.begin() + long(k));
+    cand.bounds.erase(cand.bounds.begin() + long(k));
+  }
   while (!cand.cells.empty()) {
     std::vector<std::vector<double>> cols = own;
     cols.insert(cols.end(), cand.cells.begin(), cand.cells.end());
     Eigen::VectorXd x;
-    const double share = explained_share(F, cols, &x);
+    const double share = explained_share(F, cols, weights, &x);
     int worst = -1;
     for (std::size_t k = 0; k < cand.cells.size(); ++k) {
       const double value = x.size() ? x[Eigen::Index(own.size() + k)] : 0.0;
@@ -486,7 +514,8 @@ inline SurfaceGrowth fit_growth(const SurfaceSamples& s, const ResidualSurface& 
   const std::vector<double> P = symmetry_part(F, out.bins_z, out.bins_v, part);
   std::vector<std::vector<double>> cols;
   for (const auto& col : own) cols.push_back(symmetry_part(col, out.bins_z, out.bins_v, part));
-  const double own_share = explained_share(P, cols);
+  const std::vector<double> weights = fit_weights(out);
+  const double own_share = explained_share(P, cols, weights);
   cols.emplace_back();
   auto share_at = [&](char axis, double p) {
     const auto x = s.law_values([&](double z, double v) {
@@ -495,7 +524,7 @@ inline SurfaceGrowth fit_growth(const SurfaceSamples& s, const ResidualSurface& 
       return sign * (p == 0 ? 1.0 : std::pow(std::abs(axis == 'z' ? u : w), p));
     });
     cols.back() = symmetry_part(cell_means(s, out, x), out.bins_z, out.bins_v, part);
-    return own_share < 1 ? std::max(0.0, explained_share(P, cols) - own_share) / (1 - own_share) : 0.0;
+    return own_share < 1 ? std::max(0.0, explained_share(P, cols, weights) - own_share) / (1 - own_share) : 0.0;
   };
   SurfaceGrowth g;
   g.explained = -1;
@@ -533,7 +562,7 @@ std::vector<std::vector<double>> own_columns(const Model& model, const EquationE
     own.insert(own.end(), cols.cells.begin(), cols.cells.end());
   }
   Eigen::VectorXd x;
-  out.own_laws_share = explained_share(F, own, &x);
+  out.own_laws_share = explained_share(F, own, fit_weights(out), &x);
   for (std::size_t c = 0; c < out.cells.size(); ++c) {
     if (!std::isfinite(F[c])) continue;
     double fitted = 0;
@@ -552,6 +581,7 @@ void project_candidates(const Model& model, const EquationErrorData& data, const
   const auto info = model.parameters();
   std::vector<double> F;
   for (const SurfaceCell& c : out.cells) F.push_back(c.F_N);
+  const std::vector<double> weights = fit_weights(out);
   for (std::size_t law = 0; law < names.size(); ++law) {
     if (stateful[law] || model.active(law)) continue;
     std::vector<std::size_t> shapes;
@@ -566,7 +596,7 @@ void project_candidates(const Model& model, const EquationErrorData& data, const
       LawColumns cols = amplitude_columns(m, law, data, s, out);
       if (cols.cells.empty()) continue;
       std::map<std::string, double> parameters;
-      const double share = candidate_share(F, own, out.own_laws_share, std::move(cols), parameters);
+      const double share = candidate_share(F, own, out.own_laws_share, weights, std::move(cols), parameters);
       if (share <= best.share) continue;
       if (shapes.size() == 1) parameters[info[shapes[0]].name] = value;
       best = {names[law], share, parameters};
