@@ -150,7 +150,7 @@ TEST_CASE("residual surface: a clean record shows nothing beyond the noise and p
   CHECK(parts_energy == Approx(energy).epsilon(1e-9));
 }
 
-TEST_CASE("residual surface: too few samples give a note, not a crash or a NaN; bad options are named") {
+TEST_CASE("residual surface: too few samples give a note, not a crash or a NaN, and bad options are named") {
   const DataSet d = records_with(NoForce{}, 26);
   EquationErrorData ee = equation_error_data(d, d.train);
   const TestModel model = base_model(d, ee);
