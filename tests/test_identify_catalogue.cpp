@@ -59,6 +59,7 @@ void check_found(const Identification<DefaultModel<>>& id, const std::string& ef
   INFO(summary(id));
   REQUIRE(id.effects_added.size() >= 1);
   CHECK(id.effects_added.front() == effect);
+  CHECK(id.effects_added.size() == 1);   // nothing else is "found"
   REQUIRE(id.after.parameters.count(parameter) == 1);
   const auto& p = id.after.parameters.at(parameter);
   WARN(parameter << " = " << p.value << " +- " << p.standard_error << " (true " << truth << "); held-out NRMSE "
