@@ -80,20 +80,50 @@ inline nlohmann::json diagnosis_json(const Diagnosis& g) {
           {"records", recs}};
 }
 
+inline nlohmann::json controller_json(const Controller& c) {
+  nlohmann::json j = {{"position_gain_N_m", c.position_gain}, {"velocity_gain_N_s_m", c.velocity_gain},
+                      {"feedforward_gain_N_s_m", c.feedforward_gain}};
+  if (c.kp > 0) j["kp"] = c.kp, j["kv"] = c.kv, j["gain"] = c.gain;   // the cascaded form as given
+  return j;
+}
+
+/// What make_dataset chose from the data: the cutoffs (re-used by --validate), the sizing of each record.
+inline nlohmann::json preprocessing_json(const DataSet& d) {
+  nlohmann::json recs = nlohmann::json::array();
+  for (const auto& p : d.prepared)
+    recs.push_back({{"record", p.record->name}, {"band_edge_hz", num(p.band_hz)},
+                    {"characteristic_frequency_hz", num(p.characteristic_hz)}, {"frequency_hz", num(p.f0)},
+                    {"fit_window_s", num(p.fit_window_s)}, {"noise_floor_m", num(p.noise_z)}});
+  const PreprocessOptions& o = d.preprocessing;
+  return {{"method", "one zero-phase 4th-order Butterworth low-pass for every record: z and the excitation beside "
+                     "it at derivative_cutoff_hz (velocity and acceleration by central differences), the excitation "
+                     "that drives the simulation at drive_cutoff_hz"},
+          {"derivative_cutoff_hz", o.cutoff_hz}, {"drive_cutoff_hz", o.drive_cutoff_hz},
+          {"cutoff_margin", o.cutoff_margin}, {"fit_window_cycles", o.fit_window_cycles},
+          {"fit_window_min_s", o.fit_window_min_s}, {"records", recs}};
+}
+
 inline nlohmann::json data_json(const DataSet& d) {
   nlohmann::json recs = nlohmann::json::array(), train = nlohmann::json::array(), hold = nlohmann::json::array();
   for (const auto& r : d.records) recs.push_back(r.name);
   for (const auto& s : d.train) train.push_back({{"record", d.records[s.record].name}, {"begin", s.begin}, {"end", s.end}});
   for (const auto& s : d.holdout) hold.push_back({{"record", d.records[s.record].name}, {"begin", s.begin}, {"end", s.end}});
-  nlohmann::json pre = nlohmann::json::array();
-  for (const auto& p : d.prepared)
-    pre.push_back({{"record", p.record->name}, {"frequency_hz", num(p.f0)}, {"lowpass_cutoff_hz", num(p.cutoff_hz)},
-                   {"noise_floor_m", num(p.noise_z)}});
   nlohmann::json j = {{"records", recs}, {"train", train}, {"holdout", hold},
                       {"drive", d.drive == Drive::force ? "force" : "base_acceleration"},
                       {"closed_loop", d.closed_loop}, {"m_kg", d.m}, {"mass_known", d.mass_known},
-                      {"sample_rate_hz", d.records.front().sample_rate_hz}, {"preprocessing", pre}};
-  if (d.closed_loop) j["controller"] = {{"kp", d.controller.kp}, {"kv", d.controller.kv}, {"gain", d.controller.gain}};
+                      {"sample_rate_hz", d.records.front().sample_rate_hz}, {"preprocessing", preprocessing_json(d)},
+                      {"controller_identified", d.controller_identified}};
+  if (d.closed_loop) j["controller"] = controller_json(d.controller);
+  if (d.controller_fit.samples > 0)
+    j["controller_fit"] = {{"law", d.controller_fit.feedforward ? "F = Kp (z_ref - z) - Kd z' + Kf z_ref'"
+                                                                : "F = Kp (z_ref - z) - Kd z'"},
+                           {"position_gain_N_m", num(d.controller_fit.controller.position_gain)},
+                           {"velocity_gain_N_s_m", num(d.controller_fit.controller.velocity_gain)},
+                           {"feedforward_gain_N_s_m", num(d.controller_fit.controller.feedforward_gain)},
+                           {"force_nrmse_percent", num(d.controller_fit.force_nrmse_percent)},
+                           {"r2", num(d.controller_fit.r2)},
+                           {"pd_force_nrmse_percent", num(d.controller_fit.pd_force_nrmse_percent)},
+                           {"samples", d.controller_fit.samples}, {"used", d.controller_identified}};
   return j;
 }
 
@@ -161,8 +191,7 @@ inline std::vector<std::string> split_list(const std::string& s) {
 }
 
 inline Controller parse_controller(const std::string& text) {
-  Controller c;
-  if (text.empty()) return c;
+  if (text.empty()) return {};
   const auto parts = split_list(text);
   if (parts.size() != 3) throw InputError("--controller: expected KP,KV,GAIN, got '" + text + "'");
   double v[3];
@@ -172,8 +201,7 @@ inline Controller parse_controller(const std::string& text) {
     if (end != parts[std::size_t(i)].c_str() + parts[std::size_t(i)].size() || !std::isfinite(v[i]) || v[i] <= 0)
       throw InputError("--controller: '" + parts[std::size_t(i)] + "' is not a positive number (expected KP,KV,GAIN)");
   }
-  c.kp = v[0], c.kv = v[1], c.gain = v[2];
-  return c;
+  return Controller::cascaded(v[0], v[1], v[2]);
 }
 
 inline IdModel model_from_report(const nlohmann::json& j, const char* laws_key, const char* params_key,
@@ -195,73 +223,140 @@ inline IdModel model_from_report(const nlohmann::json& j, const char* laws_key, 
   return model;
 }
 
+/// data.<section>.<key> of a report as a positive finite number (0 when absent and optional).
+inline double report_positive(const nlohmann::json& section, const std::string& file, const std::string& where,
+                              const char* key, bool required) {
+  if (!section.contains(key)) {
+    if (required) throw InputError(file + ": " + where + "." + key + " is missing");
+    return 0.0;
+  }
+  const nlohmann::json& v = section[key];
+  if (!v.is_number() || !std::isfinite(v.get<double>()) || !(v.get<double>() > 0))
+    throw InputError(file + ": " + where + "." + key + " must be a positive number, got " + v.dump());
+  return v.get<double>();
+}
+
+/// The preprocessing a fit used (data.preprocessing), so validation records are filtered alike.
+/// A report written before it was stored gives none: then false, and the caller estimates.
+inline bool preprocessing_from_report(const nlohmann::json& data, const std::string& file, PreprocessOptions& o) {
+  if (!data.contains("preprocessing") || data["preprocessing"].is_array()) return false;   // older report
+  const nlohmann::json& p = data["preprocessing"];
+  const std::string where = "data.preprocessing";
+  if (!p.is_object()) throw InputError(file + ": " + where + " must be an object, got " + p.dump());
+  o.cutoff_hz = report_positive(p, file, where, "derivative_cutoff_hz", true);
+  o.drive_cutoff_hz = report_positive(p, file, where, "drive_cutoff_hz", true);
+  if (const double x = report_positive(p, file, where, "cutoff_margin", false); x > 0) o.cutoff_margin = x;
+  if (const double x = report_positive(p, file, where, "fit_window_cycles", false); x > 0) o.fit_window_cycles = x;
+  if (const double x = report_positive(p, file, where, "fit_window_min_s", false); x > 0) o.fit_window_min_s = x;
+  return true;
+}
+
+/// The closed-loop controller a fit used (data.controller): the linear law's gains, or the cascaded
+/// kp, kv, gain of reports that only have those.
+inline Controller controller_from_report(const nlohmann::json& data, const std::string& file) {
+  const nlohmann::json& c = data["controller"];
+  const std::string where = "data.controller";
+  if (!c.is_object()) throw InputError(file + ": " + where + " must be an object, got " + c.dump());
+  if (c.contains("position_gain_N_m")) {
+    Controller k;
+    k.position_gain = report_positive(c, file, where, "position_gain_N_m", true);
+    k.velocity_gain = report_positive(c, file, where, "velocity_gain_N_s_m", true);
+    if (c.contains("feedforward_gain_N_s_m")) {
+      const nlohmann::json& f = c["feedforward_gain_N_s_m"];
+      if (!f.is_number() || !std::isfinite(f.get<double>()))
+        throw InputError(file + ": " + where + ".feedforward_gain_N_s_m must be a number, got " + f.dump());
+      k.feedforward_gain = f.get<double>();
+    }
+    return k;
+  }
+  return Controller::cascaded(report_positive(c, file, where, "kp", true), report_positive(c, file, where, "kv", true),
+                              report_positive(c, file, where, "gain", true));
+}
+
+/// Data-set options for validating a fit: what the fit derived from its data (mass scale, controller,
+/// preprocessing) is taken from the report, so the new records are processed the same way.
+inline DataSetOptions validation_options(const nlohmann::json& old, const std::string& file, DataSetOptions dopt,
+                                         std::vector<std::string>& notes) {
+  try {  // a report edited by hand or from elsewhere: wrong types, missing keys
+    if (!old.contains("data") || !old["data"].is_object()) throw InputError(file + ": the report has no 'data' object");
+    const nlohmann::json& data = old["data"];
+    const double m = data.value("m_kg", 1.0);
+    if (!std::isfinite(dopt.mass_kg) && data.value("mass_known", false) && data.value("drive", "") == "base_acceleration")
+      dopt.mass_kg = m;
+    dopt.identify_controller = false;   // the fit's controller, or open loop as in the fit
+    if (!dopt.controller.known() && data.contains("controller")) dopt.controller = controller_from_report(data, file);
+    if (!preprocessing_from_report(data, file, dopt.preprocess))
+      notes.push_back("the report does not hold its preprocessing (written by an older nlh-identify): the cutoffs "
+                      "were estimated from these records, so they may differ from the fit's");
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(file + ": malformed report (" + e.what() + ")");
+  }
+  return dopt;
+}
+
+/// A fitted report (schema and version checked) read from `file`.
+inline nlohmann::json read_report(const std::string& file) {
+  std::ifstream in(file);
+  if (!in) throw InputError(file + ": cannot open the report");
+  nlohmann::json old;
+  try {
+    old = nlohmann::json::parse(in);
+  } catch (const nlohmann::json::parse_error& e) {
+    throw InputError(file + ": not valid JSON (" + e.what() + ")");
+  }
+  if (!old.is_object() || !old.contains("schema") || !old["schema"].is_string() ||
+      old["schema"].get<std::string>() != report_schema)
+    throw InputError(file + ": not an nlh-identify report (schema is not '" + report_schema + "')");
+  if (!old.contains("version") || !old["version"].is_number_integer() || old["version"].get<long>() != report_version)
+    throw InputError(file + ": report version " + (old.contains("version") ? old["version"].dump() : "(none)") +
+                     " is not this program's version " + std::to_string(report_version) + "; refit with this nlh-identify");
+  return old;
+}
+
+/// --validate: the fitted models of a report evaluated on other records, processed as the fit's were.
+inline int validate_main(const IdentifyArgs& a, const DataSetOptions& given, std::vector<Record> records) {
+  const nlohmann::json old = read_report(a.validate);
+  std::vector<std::string> notes{"validation: the fitted models were evaluated on these records without refitting; "
+                                 "every record is held-out data (train errors are null)"};
+  const DataSet d = make_dataset(std::move(records), validation_options(old, a.validate, given, notes), true);
+  notes.insert(notes.end(), d.notes.begin(), d.notes.end());
+  IdModel before, after;
+  try {
+    before = model_from_report(old, "laws_before", "parameters_before", a.validate, d.m);
+    after = model_from_report(old, "laws_after", "parameters_after", a.validate, d.m);
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(a.validate + ": malformed report (" + e.what() + ")");
+  }
+  before.m = after.m = d.m;
+  const Evaluation eb = evaluate(before, d, a.threads), ea = evaluate(after, d, a.threads);
+  const Diagnosis gb = diagnose(before, d, eb, &d.holdout), ga = diagnose(after, d, ea, &d.holdout);
+  nlohmann::json rep = old;
+  rep["mode"] = "validate";
+  rep["validated_report"] = a.validate;
+  rep["data"] = data_json(d);
+  rep["error_before"] = errors_json(eb.errors);
+  rep["error_after"] = errors_json(ea.errors);
+  rep["diagnosis_before"] = diagnosis_json(gb);
+  rep["diagnosis_after"] = diagnosis_json(ga);
+  rep["steps"] = nlohmann::json::array();
+  rep["unexplained_residual"] = ga.residual_to_noise > IdentifyOptions{}.unexplained_ratio;
+  rep["notes"] = notes;
+  write_outputs(a.out, d, eb, ea, rep, a.plots);
+  std::cout << "validated " << a.validate << " on " << d.size() << " record(s)\n";
+  for (const auto& n : notes) std::cout << "note: " << n << "\n";
+  std::cout << "  start model: " << detail::errors_line(eb.errors) << "\n"
+            << "  final model: " << detail::errors_line(ea.errors) << "\n"
+            << "  final residual " << detail::num(ga.residual_to_noise, "%.3g") << " x the noise floor\n"
+            << "wrote " << a.out << "/report.json, " << a.out << "/fits/*.csv\n";
+  return 0;
+}
+
 inline int identify_main(const IdentifyArgs& a) {
   DataSetOptions dopt;
   dopt.mass_kg = a.mass_kg;
   dopt.controller = parse_controller(a.controller);
   std::vector<Record> records = read_records(a.data);
-
-  if (!a.validate.empty()) {
-    std::ifstream in(a.validate);
-    if (!in) throw InputError(a.validate + ": cannot open the report");
-    nlohmann::json old;
-    try {
-      old = nlohmann::json::parse(in);
-    } catch (const nlohmann::json::parse_error& e) {
-      throw InputError(a.validate + ": not valid JSON (" + e.what() + ")");
-    }
-    if (!old.is_object() || !old.contains("schema") || !old["schema"].is_string() ||
-        old["schema"].get<std::string>() != report_schema)
-      throw InputError(a.validate + ": not an nlh-identify report (schema is not '" + report_schema + "')");
-    if (!old.contains("version") || !old["version"].is_number_integer() || old["version"].get<long>() != report_version)
-      throw InputError(a.validate + ": report version " + (old.contains("version") ? old["version"].dump() : "(none)") +
-                       " is not this program's version " + std::to_string(report_version) + "; refit with this nlh-identify");
-    IdModel before, after;
-    try {  // a report edited by hand or from elsewhere: wrong types, missing keys
-      if (!old.contains("data") || !old["data"].is_object())
-        throw InputError(a.validate + ": the report has no 'data' object");
-      const double m = old["data"].value("m_kg", 1.0);
-      if (!std::isfinite(dopt.mass_kg) && old["data"].value("mass_known", false) &&
-          old["data"].value("drive", "") == "base_acceleration")
-        dopt.mass_kg = m;
-      if (!dopt.controller.known() && old["data"].contains("controller")) {
-        dopt.controller.kp = old["data"]["controller"]["kp"];
-        dopt.controller.kv = old["data"]["controller"]["kv"];
-        dopt.controller.gain = old["data"]["controller"]["gain"];
-      }
-    } catch (const nlohmann::json::exception& e) {
-      throw InputError(a.validate + ": malformed report (" + e.what() + ")");
-    }
-    const DataSet d = make_dataset(std::move(records), dopt, true);
-    try {
-      before = model_from_report(old, "laws_before", "parameters_before", a.validate, d.m);
-      after = model_from_report(old, "laws_after", "parameters_after", a.validate, d.m);
-    } catch (const nlohmann::json::exception& e) {
-      throw InputError(a.validate + ": malformed report (" + e.what() + ")");
-    }
-    before.m = after.m = d.m;
-    const Evaluation eb = evaluate(before, d, a.threads), ea = evaluate(after, d, a.threads);
-    const Diagnosis gb = diagnose(before, d, eb, &d.holdout), ga = diagnose(after, d, ea, &d.holdout);
-    nlohmann::json rep = old;
-    rep["mode"] = "validate";
-    rep["validated_report"] = a.validate;
-    rep["data"] = data_json(d);
-    rep["error_before"] = errors_json(eb.errors);
-    rep["error_after"] = errors_json(ea.errors);
-    rep["diagnosis_before"] = diagnosis_json(gb);
-    rep["diagnosis_after"] = diagnosis_json(ga);
-    rep["steps"] = nlohmann::json::array();
-    rep["unexplained_residual"] = ga.residual_to_noise > IdentifyOptions{}.unexplained_ratio;
-    rep["notes"] = {"validation: the fitted models were evaluated on these records without refitting; every record "
-                    "is held-out data (train errors are null)"};
-    write_outputs(a.out, d, eb, ea, rep, a.plots);
-    std::cout << "validated " << a.validate << " on " << d.size() << " record(s)\n"
-              << "  start model: " << detail::errors_line(eb.errors) << "\n"
-              << "  final model: " << detail::errors_line(ea.errors) << "\n"
-              << "  final residual " << detail::num(ga.residual_to_noise, "%.3g") << " x the noise floor\n"
-              << "wrote " << a.out << "/report.json, " << a.out << "/fits/*.csv\n";
-    return 0;
-  }
+  if (!a.validate.empty()) return validate_main(a, dopt, std::move(records));
 
   const DataSet d = make_dataset(std::move(records), dopt);
   IdentifyOptions o;

@@ -1,7 +1,11 @@
 // A data set prepared for identification: the records, their filtered
 // derivatives, the training / held-out split, and how each record is driven.
 #pragma once
+#include <Eigen/Dense>
+
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <string>
 #include <vector>
@@ -45,37 +49,67 @@ class SmoothSignal {
   double dt_ = 1.0;
 };
 
+/// A linear position controller of a closed-loop drive,
+///   F = Kp (z_ref - z) - Kd z' + Kf z_ref'   [N].
+/// The cascaded position/velocity controller of PositionFeedback (the EMPS benchmark's),
+/// F = gain (kv (kp (z_ref - z) - z')), is the case Kp = gain kv kp, Kd = gain kv, Kf = 0.
+struct Controller {
+  double position_gain = 0.0;      // Kp, N/m
+  double velocity_gain = 0.0;      // Kd, N s/m
+  double feedforward_gain = 0.0;   // Kf, N s/m, velocity feed-forward of the reference
+  double kp = 0.0, kv = 0.0, gain = 0.0;   // the cascaded form when it was given so, else 0
+  static Controller cascaded(double kp, double kv, double gain) {
+    require_positive("controller kp", kp);
+    require_positive("controller kv", kv);
+    require_positive("controller gain", gain);
+    Controller c;
+    c.kp = kp, c.kv = kv, c.gain = gain;
+    c.position_gain = gain * kv * kp;
+    c.velocity_gain = gain * kv;
+    return c;
+  }
+  bool known() const { return position_gain > 0 && velocity_gain > 0; }
+};
+
 /// How a record drives the model, as one excitation type for every rig kind
 /// (one instantiation of the integrator): -m a_base(t), the force F(t), or a
-/// cascaded position/velocity controller tracking z_ref(t) (closed loop,
-/// F = gain (kv (kp (z_ref - z) - z')), the PositionFeedback law).
+/// linear position controller tracking z_ref(t) (closed loop, see Controller).
 struct RecordDrive {
   enum Kind { base_acceleration, force, position_feedback } kind = base_acceleration;
-  SmoothSignal signal;   // a_base [m/s^2], F [N] or z_ref [m]
-  double kp = 0, kv = 0, gain = 0;
+  SmoothSignal signal;        // a_base [m/s^2], F [N] or z_ref [m]
+  SmoothSignal signal_rate;   // z_ref' [m/s] (position feedback with feed-forward only)
+  Controller controller;
   double drive(double t, double z, double v, double m) const {
     switch (kind) {
       case base_acceleration: return -m * signal(t);
       case force: return signal(t);
-      case position_feedback: return gain * (kv * (kp * (signal(t) - z) - v));
+      case position_feedback: {
+        const double ff = controller.feedforward_gain != 0 ? controller.feedforward_gain * signal_rate(t) : 0.0;
+        return controller.position_gain * (signal(t) - z) - controller.velocity_gain * v + ff;
+      }
     }
     return 0.0;
   }
-  double ddrive_dz(double, double, double, double) const { return kind == position_feedback ? -gain * kv * kp : 0.0; }
-  double ddrive_dv(double, double, double, double) const { return kind == position_feedback ? -gain * kv : 0.0; }
+  double ddrive_dz(double, double, double, double) const { return kind == position_feedback ? -controller.position_gain : 0.0; }
+  double ddrive_dv(double, double, double, double) const { return kind == position_feedback ? -controller.velocity_gain : 0.0; }
   void validate() const {
     if (kind == position_feedback) {
-      require_positive("controller kp", kp);
-      require_positive("controller kv", kv);
-      require_positive("controller gain", gain);
+      require_positive("controller position gain", controller.position_gain);
+      require_positive("controller velocity gain", controller.velocity_gain);
+      require_finite("controller feed-forward gain", controller.feedforward_gain);
     }
   }
 };
 
-/// Gains of a cascaded position/velocity controller (see PositionFeedback).
-struct Controller {
-  double kp = 0.0, kv = 0.0, gain = 0.0;
-  bool known() const { return kp > 0 && kv > 0 && gain > 0; }
+/// A controller fitted to closed-loop records: the measured force as a linear function of
+/// the tracking error, the velocity and (when it helps) the reference velocity.
+struct ControllerFit {
+  Controller controller;
+  double force_nrmse_percent = std::numeric_limits<double>::quiet_NaN();      // of the law adopted
+  double r2 = std::numeric_limits<double>::quiet_NaN();
+  double pd_force_nrmse_percent = std::numeric_limits<double>::quiet_NaN();   // without feed-forward
+  bool feedforward = false;        // Kf adopted: it lowered the force NRMSE by more than 10%
+  std::size_t samples = 0;
 };
 
 /// Samples [begin, end) of one record.
@@ -86,7 +120,9 @@ struct Segment {
 struct DataSetOptions {
   double mass_kg = std::numeric_limits<double>::quiet_NaN();  // overrides the records' mass_kg
   Controller controller;            // closed-loop drives with z_ref (overrides record metadata)
-  PreprocessOptions preprocess;
+  bool identify_controller = true;  // z_ref and no gains: fit the controller to the measured force
+  double max_controller_nrmse = 30; // %, a worse controller fit is not used (simulated open loop)
+  PreprocessOptions preprocess;     // fixed cutoffs (a fit's, when validating) or automatic
   double holdout_fraction = 0.25;   // of each record, when there are fewer than 3 records
   std::size_t holdout_every = 4;    // with >= 3 records: records 1, 5, 9, ... are held out
 };
@@ -100,7 +136,10 @@ struct DataSet {
   double m = 1.0;                   // kg
   bool mass_known = false;
   Controller controller;
-  bool closed_loop = false;         // records carry z_ref and the controller gains are known
+  bool closed_loop = false;         // records carry z_ref and the controller is known (given or identified)
+  bool controller_identified = false;
+  ControllerFit controller_fit;     // when identified (or tried: then closed_loop is false)
+  PreprocessOptions preprocessing;  // as applied to every record (both cutoffs fixed)
   bool holdout_by_records = false;
   std::vector<std::string> notes;   // what was assumed (mass scale, split)
 
@@ -123,21 +162,67 @@ inline double metadata_gain(const Record& r, const char* key) {
                                         it->second + "'");
   return v;
 }
+
+/// Least squares of b on the columns of A: the coefficients and the residual NRMSE [%] of b.
+inline Eigen::VectorXd linear_fit(const Eigen::MatrixXd& A, const Eigen::VectorXd& b, double& nrmse_percent) {
+  // columns scaled to unit rms so that metres and metres per second share one tolerance
+  Eigen::VectorXd scale(A.cols());
+  for (Eigen::Index j = 0; j < A.cols(); ++j) scale[j] = std::max(A.col(j).norm(), 1e-300);
+  const Eigen::MatrixXd As = A * scale.cwiseInverse().asDiagonal();
+  const Eigen::VectorXd x = As.colPivHouseholderQr().solve(b).cwiseQuotient(scale);
+  const double spread = (b.array() - b.mean()).matrix().squaredNorm();
+  nrmse_percent = spread > 0 ? 100 * std::sqrt((A * x - b).squaredNorm() / spread) : std::numeric_limits<double>::quiet_NaN();
+  return x;
+}
 }  // namespace detail
 
-/// Prepares records for identification. `evaluation_only` puts every record in the held-out set.
-inline DataSet make_dataset(std::vector<Record> records, const DataSetOptions& o = {}, bool evaluation_only = false) {
-  DataSet d;
-  if (records.empty()) throw InvalidParameter("no records to identify from");
-  d.records = std::move(records);
-  d.drive = d.records.front().drive;
-  for (const Record& r : d.records) {
-    if (r.drive != d.drive) throw input_error(r.path, 0, 0, "drive kind differs from the other records");
-    if (r.t.size() < 16) throw input_error(r.path, 0, 0, "too short to identify from (" + std::to_string(r.t.size()) + " samples; need 16)");
-    if (std::abs(r.sample_rate_hz - d.records.front().sample_rate_hz) > 1e-3 * d.records.front().sample_rate_hz)
-      throw input_error(r.path, 0, 0, "sampling rate differs from the other records'");
+/// Fits F = Kp (z_ref - z) - Kd z' [+ Kf z_ref'] to the measured force of closed-loop records, on the
+/// filtered signals (z_ref filtered like z, filter edges skipped, at most `max_samples` samples). The
+/// feed-forward term is kept only when it lowers the force NRMSE by more than 10%.
+inline ControllerFit fit_controller(const std::vector<Record>& records, const std::vector<PreparedRecord>& prepared,
+                                    std::size_t max_samples = 40000) {
+  struct Row { double error, v, ref_rate, force; };
+  std::vector<Row> rows;
+  std::size_t total = 0;
+  for (const PreparedRecord& p : prepared) total += p.z.size();
+  const std::size_t stride = std::max<std::size_t>(1, total / max_samples);
+  for (std::size_t r = 0; r < records.size(); ++r) {
+    const Record& rec = records[r];
+    const PreparedRecord& p = prepared[r];
+    if (rec.z_ref.size() != rec.t.size()) continue;
+    const std::vector<double> ref = zero_phase_lowpass(rec.z_ref, p.cutoff_hz, p.fs);
+    std::vector<double> ref_v, ref_a;
+    detail::differentiate(rec.t, ref, ref_v, ref_a);
+    for (std::size_t i = p.edge; i + p.edge < p.z.size(); i += stride)
+      rows.push_back({ref[i] - p.z[i], p.v[i], ref_v[i], p.excitation[i]});
   }
-  // mass the base accelerates
+  ControllerFit fit;
+  fit.samples = rows.size();
+  if (rows.size() < 16) return fit;
+  const Eigen::Index n = Eigen::Index(rows.size());
+  Eigen::MatrixXd A(n, 3);
+  Eigen::VectorXd b(n);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const Row& w = rows[std::size_t(i)];
+    A(i, 0) = w.error, A(i, 1) = -w.v, A(i, 2) = w.ref_rate, b[i] = w.force;
+  }
+  double pd_nrmse = 0, ff_nrmse = 0;
+  const Eigen::VectorXd pd = detail::linear_fit(A.leftCols(2), b, pd_nrmse);
+  const Eigen::VectorXd ff = detail::linear_fit(A, b, ff_nrmse);
+  fit.pd_force_nrmse_percent = pd_nrmse;
+  fit.feedforward = ff_nrmse < 0.9 * pd_nrmse;
+  const Eigen::VectorXd& x = fit.feedforward ? ff : pd;
+  fit.controller.position_gain = x[0];
+  fit.controller.velocity_gain = x[1];
+  fit.controller.feedforward_gain = fit.feedforward ? x[2] : 0.0;
+  fit.force_nrmse_percent = fit.feedforward ? ff_nrmse : pd_nrmse;
+  fit.r2 = 1.0 - std::pow(fit.force_nrmse_percent / 100, 2);
+  return fit;
+}
+
+namespace detail {
+/// The mass the base accelerates: options, else the records' metadata, else 1 kg (with a note).
+inline void set_mass(DataSet& d, const DataSetOptions& o) {
   if (std::isfinite(o.mass_kg)) {
     require_positive("mass_kg", o.mass_kg);
     d.m = o.mass_kg;
@@ -157,35 +242,93 @@ inline DataSet make_dataset(std::vector<Record> records, const DataSetOptions& o
     d.mass_known = true;  // force-driven: drive = measured force, the scale is set by the force channel
     d.m = 1.0;
   }
-  // controller gains: options, else the records' metadata (controller_kp, controller_kv, controller_gain)
+}
+
+/// One preprocessing for every record (the options' cutoffs, else the widest any record needs).
+inline void prepare_records(DataSet& d, const DataSetOptions& o) {
+  const DataSetCutoffs cut = choose_cutoffs(d.records, o.preprocess);
+  d.preprocessing = cut.options;
+  char buf[360];
+  if (!cut.derivative_from.empty())
+    std::snprintf(buf, sizeof buf,
+                  "derivative low-pass %.4g Hz for every record: %.3g x the widest band where z stands above its "
+                  "noise (%.4g Hz, record %s); the simulation is driven by the excitation low-passed at %.4g Hz",
+                  d.preprocessing.cutoff_hz, o.preprocess.cutoff_margin, cut.derivative_band_hz,
+                  cut.derivative_from.c_str(), d.preprocessing.drive_cutoff_hz);
+  else
+    std::snprintf(buf, sizeof buf,
+                  "derivative low-pass %.4g Hz, simulation drive low-pass %.4g Hz for every record (as given)",
+                  d.preprocessing.cutoff_hz, d.preprocessing.drive_cutoff_hz);
+  d.notes.push_back(buf);
+  for (const Record& r : d.records) d.prepared.push_back(preprocess(r, d.preprocessing));
+}
+
+/// The controller of closed-loop records: options, else the records' metadata (controller_kp,
+/// controller_kv, controller_gain), else fitted to the measured force when it explains it.
+inline void set_controller(DataSet& d, const DataSetOptions& o) {
+  bool all_ref = true;
+  for (const Record& r : d.records) all_ref = all_ref && r.z_ref.size() == r.t.size();
   d.controller = o.controller;
   if (!d.controller.known()) {
     const Record& r = d.records.front();
-    d.controller.kp = detail::metadata_gain(r, "controller_kp");
-    d.controller.kv = detail::metadata_gain(r, "controller_kv");
-    d.controller.gain = detail::metadata_gain(r, "controller_gain");
+    const double kp = metadata_gain(r, "controller_kp"), kv = metadata_gain(r, "controller_kv"),
+                 gain = metadata_gain(r, "controller_gain");
+    if (kp > 0 && kv > 0 && gain > 0) d.controller = Controller::cascaded(kp, kv, gain);
   }
-  bool all_ref = true;
-  for (const Record& r : d.records) all_ref = all_ref && r.z_ref.size() == r.t.size();
-  d.closed_loop = all_ref && d.controller.known() && d.drive == Drive::force;
-  if (all_ref && !d.controller.known())
+  if (!all_ref || d.drive != Drive::force) return;
+  if (!d.controller.known() && o.identify_controller) {
+    d.controller_fit = fit_controller(d.records, d.prepared);
+    const ControllerFit& f = d.controller_fit;
+    const Controller& c = f.controller;
+    char buf[480];
+    std::snprintf(buf, sizeof buf,
+                  "records carry z_ref and no controller gains were given: fitted F = Kp (z_ref - z) - Kd z'%s to the "
+                  "measured force (%zu samples): Kp = %.6g N/m, Kd = %.6g N s/m%s%.6g N s/m (cascaded form kp = Kp/Kd "
+                  "= %.6g 1/s), force NRMSE %.3g%% (R^2 %.5f; %.3g%% without feed-forward)",
+                  f.feedforward ? " + Kf z_ref'" : "", f.samples, c.position_gain, c.velocity_gain,
+                  f.feedforward ? ", Kf = " : ", feed-forward not significant: Kf = ", f.feedforward ? c.feedforward_gain : 0.0,
+                  c.position_gain / c.velocity_gain, f.force_nrmse_percent, f.r2, f.pd_force_nrmse_percent);
+    d.notes.push_back(buf);
+    if (c.known() && f.force_nrmse_percent <= o.max_controller_nrmse) {
+      d.controller = c;
+      d.controller_identified = true;
+    } else {
+      d.notes.push_back(c.known() ? "the fitted controller explains the measured force poorly (NRMSE above " +
+                                        std::to_string(int(o.max_controller_nrmse)) + "%): simulated open loop, "
+                                        "driven by the measured force; give the gains with --controller KP,KV,GAIN"
+                                  : std::string("the fitted controller has a non-positive gain (not a stable position "
+                                                "controller): simulated open loop, driven by the measured force; give "
+                                                "the gains with --controller KP,KV,GAIN"));
+    }
+  } else if (!d.controller.known()) {
     d.notes.push_back("records carry z_ref but no controller gains were given (--controller KP,KV,GAIN): "
                       "simulated open loop, driven by the measured force");
-  for (const Record& r : d.records) {
-    d.prepared.push_back(preprocess(r, o.preprocess));
-    RecordDrive e;
-    if (d.closed_loop) {
-      e.kind = RecordDrive::position_feedback;
-      e.signal = SmoothSignal(r.t, r.z_ref, r.path + " z_ref");
-      e.kp = d.controller.kp;
-      e.kv = d.controller.kv;
-      e.gain = d.controller.gain;
-    } else {
-      e.kind = d.drive == Drive::force ? RecordDrive::force : RecordDrive::base_acceleration;
-      e.signal = SmoothSignal(r.t, d.prepared.back().excitation, r.path + " excitation");
-    }
-    d.drive_of.push_back(std::move(e));
   }
+  d.closed_loop = d.controller.known();
+}
+
+/// What drives each record in simulation.
+inline RecordDrive record_drive(const DataSet& d, std::size_t i) {
+  const Record& r = d.records[i];
+  RecordDrive e;
+  if (d.closed_loop) {
+    e.kind = RecordDrive::position_feedback;
+    e.signal = SmoothSignal(r.t, r.z_ref, r.path + " z_ref");
+    if (d.controller.feedforward_gain != 0) {
+      std::vector<double> rate, unused;
+      differentiate(r.t, r.z_ref, rate, unused);
+      e.signal_rate = SmoothSignal(r.t, rate, r.path + " z_ref'");
+    }
+    e.controller = d.controller;
+  } else {
+    e.kind = d.drive == Drive::force ? RecordDrive::force : RecordDrive::base_acceleration;
+    e.signal = SmoothSignal(r.t, d.prepared[i].drive, r.path + " excitation");
+  }
+  return e;
+}
+
+/// Training and held-out segments (every record held out when only evaluating).
+inline void split(DataSet& d, const DataSetOptions& o, bool evaluation_only) {
   const std::size_t n = d.records.size();
   if (evaluation_only) {
     for (std::size_t i = 0; i < n; ++i) d.holdout.push_back({i, 0, d.records[i].t.size()});
@@ -208,6 +351,26 @@ inline DataSet make_dataset(std::vector<Record> records, const DataSetOptions& o
     d.notes.push_back("fewer than 3 records: held out the last " +
                       std::to_string(int(std::round(100 * o.holdout_fraction))) + "% of each record");
   }
+}
+}  // namespace detail
+
+/// Prepares records for identification. `evaluation_only` puts every record in the held-out set.
+inline DataSet make_dataset(std::vector<Record> records, const DataSetOptions& o = {}, bool evaluation_only = false) {
+  DataSet d;
+  if (records.empty()) throw InvalidParameter("no records to identify from");
+  d.records = std::move(records);
+  d.drive = d.records.front().drive;
+  for (const Record& r : d.records) {
+    if (r.drive != d.drive) throw input_error(r.path, 0, 0, "drive kind differs from the other records");
+    if (r.t.size() < 16) throw input_error(r.path, 0, 0, "too short to identify from (" + std::to_string(r.t.size()) + " samples; need 16)");
+    if (std::abs(r.sample_rate_hz - d.records.front().sample_rate_hz) > 1e-3 * d.records.front().sample_rate_hz)
+      throw input_error(r.path, 0, 0, "sampling rate differs from the other records'");
+  }
+  detail::set_mass(d, o);
+  detail::prepare_records(d, o);
+  detail::set_controller(d, o);
+  for (std::size_t i = 0; i < d.records.size(); ++i) d.drive_of.push_back(detail::record_drive(d, i));
+  detail::split(d, o, evaluation_only);
   return d;
 }
 

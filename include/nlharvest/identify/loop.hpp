@@ -147,11 +147,12 @@ Identification<Model> identify(const DataSet& d, const IdentifyOptions& o = {}) 
     }
   }
 
-  // output-error fit window: enough cycles, not the whole of a long record
+  // output-error fit window: as long as the preprocessing found the record's response needs
+  // (cycles of its tone or slowest substantial component), not the whole of a long record
   std::vector<Segment> fit_segments;
   for (const Segment& s : d.train) {
     const PreparedRecord& p = d.prepared[s.record];
-    const double window = std::max(o.fit_window_min_s, o.fit_window_cycles / std::max(p.f0, 1e-9));
+    const double window = std::max(o.fit_window_min_s, p.fit_window_s);
     Segment f = s;
     const std::size_t len = std::size_t(window * p.fs);
     if (f.end - f.begin > len) f.end = f.begin + len;
@@ -163,8 +164,9 @@ Identification<Model> identify(const DataSet& d, const IdentifyOptions& o = {}) 
       full += double(d.train[k].end - d.train[k].begin), used += double(fit_segments[k].end - fit_segments[k].begin);
     if (used < full)
       out.notes.push_back("output-error fits use the first " + std::to_string(int(std::round(100 * used / full))) +
-                          "% of the training samples (at most " + std::to_string(int(o.fit_window_cycles)) +
-                          " excitation cycles, at least " + std::to_string(int(o.fit_window_min_s)) +
+                          "% of the training samples (" + std::to_string(int(d.preprocessing.fit_window_cycles)) +
+                          " cycles of each record's tone or slowest substantial response component, at least " +
+                          std::to_string(int(std::max(o.fit_window_min_s, d.preprocessing.fit_window_min_s))) +
                           " s per record), decimated to at most " + std::to_string(o.output_error.max_fit_samples) +
                           " samples per record; errors are computed on every sample");
   }

@@ -82,34 +82,188 @@ inline double noise_floor(const std::vector<double>& x) {
   return d[d.size() / 2] / 0.6744897501960817 / std::sqrt(70.0);
 }
 
-/// Frequency [Hz] of the largest spectral peak of x (mean removed, Hann window),
-/// searched on a log grid between two cycles per record and fs/4.
-inline double dominant_frequency(const std::vector<double>& x, double fs) {
+namespace detail {
+/// In-place radix-2 FFT (x.size() a power of two).
+inline void fft(std::vector<std::complex<double>>& x) {
   const std::size_t n = x.size();
-  if (n < 16) return fs / 8;
-  const std::size_t stride = std::max<std::size_t>(1, n / 4096);
-  std::vector<double> s;
-  double mean = 0;
-  for (std::size_t i = 0; i < n; i += stride) s.push_back(x[i]);
-  for (double v : s) mean += v;
-  mean /= double(s.size());
-  const double fsd = fs / double(stride), T = double(s.size()) / fsd;
-  const double f_lo = 2.0 / T, f_hi = std::min(fs / 4, fsd / 2.5);
-  if (!(f_hi > f_lo)) return f_lo;
-  double best = f_lo, best_power = -1;
-  const int grid = 400;
-  for (int k = 0; k < grid; ++k) {
-    const double f = f_lo * std::pow(f_hi / f_lo, double(k) / (grid - 1));
-    std::complex<double> acc = 0, rot = std::polar(1.0, -2 * pi * f / fsd), ph = 1;
-    for (std::size_t i = 0; i < s.size(); ++i) {
-      const double w = 0.5 - 0.5 * std::cos(2 * pi * double(i) / double(s.size() - 1));
-      acc += (s[i] - mean) * w * ph;
-      ph *= rot;
-      if ((i & 255) == 255) ph /= std::abs(ph);
-    }
-    if (std::norm(acc) > best_power) best_power = std::norm(acc), best = f;
+  for (std::size_t i = 1, j = 0; i < n; ++i) {
+    std::size_t bit = n >> 1;
+    for (; j & bit; bit >>= 1) j ^= bit;
+    j ^= bit;
+    if (i < j) std::swap(x[i], x[j]);
   }
-  return best;
+  for (std::size_t len = 2; len <= n; len <<= 1) {
+    const std::complex<double> step = std::polar(1.0, -2 * pi / double(len));
+    for (std::size_t i = 0; i < n; i += len) {
+      std::complex<double> w = 1;
+      for (std::size_t k = 0; k < len / 2; ++k, w *= step) {
+        const std::complex<double> u = x[i + k], v = x[i + k + len / 2] * w;
+        x[i + k] = u + v;
+        x[i + k + len / 2] = u - v;
+      }
+    }
+  }
+}
+}  // namespace detail
+
+/// Averaged periodogram (Welch: 4-term Blackman-Harris segments, half overlapping) of a
+/// signal, as a variance density per bin: white noise of variance s^2 gives s^2 in every bin.
+struct Spectrum {
+  double df = 0;                   // Hz, bin spacing
+  std::vector<double> density;     // bins 0 .. L/2
+};
+
+/// Spectrum of x itself, estimated on its second differences (prewhitened, so that the
+/// window's leakage from a large slow component does not hide a small fast one) and
+/// divided by the second difference's gain 16 sin^4(pi f / fs); bin 0 is left 0.
+inline Spectrum prewhitened_spectrum(const std::vector<double>& x, double fs) {
+  Spectrum s;
+  const std::size_t n = x.size();
+  if (n < 16) return s;
+  std::size_t L = 16;
+  while (2 * L <= n / 2 && L < (std::size_t(1) << 16)) L *= 2;   // at least three half-overlapping segments
+  std::vector<double> d(n - 2);
+  for (std::size_t i = 1; i + 1 < n; ++i) d[i - 1] = x[i + 1] - 2 * x[i] + x[i - 1];
+  std::vector<double> w(L);
+  double w2 = 0;
+  for (std::size_t i = 0; i < L; ++i) {
+    const double a = 2 * pi * double(i) / double(L);
+    w[i] = 0.35875 - 0.48829 * std::cos(a) + 0.14128 * std::cos(2 * a) - 0.01168 * std::cos(3 * a);
+    w2 += w[i] * w[i];
+  }
+  s.df = fs / double(L);
+  s.density.assign(L / 2 + 1, 0.0);
+  std::vector<std::complex<double>> buf(L);
+  std::size_t segments = 0;
+  for (std::size_t begin = 0; begin + L <= d.size(); begin += L / 2, ++segments) {
+    double mean = 0;
+    for (std::size_t i = 0; i < L; ++i) mean += d[begin + i];
+    mean /= double(L);
+    for (std::size_t i = 0; i < L; ++i) buf[i] = (d[begin + i] - mean) * w[i];
+    detail::fft(buf);
+    for (std::size_t k = 0; k <= L / 2; ++k) s.density[k] += std::norm(buf[k]) / w2;
+  }
+  for (std::size_t k = 1; k <= L / 2; ++k) {
+    const double g = std::pow(2 * std::sin(pi * double(k) / double(L)), 4);
+    s.density[k] /= double(std::max<std::size_t>(segments, 1)) * g;
+  }
+  s.density[0] = 0.0;
+  return s;
+}
+
+/// Where a signal's spectrum stands above its white noise floor.
+struct ResponseBand {
+  double edge_hz = 0;       // band edge: the ideal low-pass cutoff that best separates signal from noise; 0: no signal
+  double centroid_hz = 0;   // spectral centroid of the signal power (noise removed) below the edge
+  double slow_hz = 0;       // frequency below which a quarter of that power lies: the slowest substantial component
+};
+
+/// Response band of x (sampled at fs, white noise of standard deviation noise_sd). The edge minimises
+/// the estimated error of the derivative behind an ideal low-pass at that frequency, noise power kept
+/// below plus signal power lost above, both weighted by f^2: so it lies where the signal sinks into
+/// the noise, and an isolated spike far above the band (a sensor artefact) does not move it.
+/// The first bins (the window's main lobe around 0 Hz) are not resolved: their power counts as slow.
+inline ResponseBand response_band(const std::vector<double>& x, double fs, double noise_sd) {
+  ResponseBand b;
+  const Spectrum s = prewhitened_spectrum(x, fs);
+  const std::size_t K = s.density.size(), first = 4;
+  if (K < 2 * first) return b;
+  const double L = double(2 * (K - 1));
+  double peak = 0;
+  for (double v : s.density) peak = std::max(peak, v);
+  // a noise-free (simulated) record: the floor is then the rounding of the spectrum
+  const double noise = std::max(noise_sd * noise_sd, 1e-24 * peak);
+  double lost = 0;   // signal power above k, weighted by k^2
+  for (std::size_t k = first; k < K; ++k) lost += std::max(0.0, s.density[k] - noise) * double(k * k);
+  double kept_noise = 0, best = lost;
+  std::size_t edge = 0;
+  for (std::size_t k = first; k < K; ++k) {
+    lost -= std::max(0.0, s.density[k] - noise) * double(k * k);
+    kept_noise += noise * double(k * k);
+    if (lost + kept_noise < best) best = lost + kept_noise, edge = k;
+  }
+  if (edge == 0) return b;
+  b.edge_hz = double(edge) * s.df;
+  // one-sided power per bin: 2 density / L; what the resolved bins miss of the variance is slow
+  double mean = 0, var = 0;
+  for (double v : x) mean += v;
+  mean /= double(x.size());
+  for (double v : x) var += (v - mean) * (v - mean);
+  var /= double(x.size());
+  double resolved = 0, moment = 0;
+  for (std::size_t k = first; k <= edge; ++k) {
+    const double p = 2.0 * std::max(0.0, s.density[k] - noise) / L;
+    resolved += p;
+    moment += p * double(k) * s.df;
+  }
+  const double slow = std::max(0.0, var - noise - resolved);
+  const double total = slow + resolved;
+  if (!(total > 0)) return b;
+  b.centroid_hz = (moment + slow * 0.5 * double(first) * s.df) / total;
+  if (slow >= 0.25 * total) {
+    b.slow_hz = s.df;   // below the resolution: as slow as the record can tell
+  } else {
+    double acc = slow;
+    for (std::size_t k = first; k <= edge && !(b.slow_hz > 0); ++k) {
+      acc += 2.0 * std::max(0.0, s.density[k] - noise) / L;
+      if (acc >= 0.25 * total) b.slow_hz = double(k) * s.df;
+    }
+  }
+  return b;
+}
+
+/// How records are filtered: chosen once for a data set (see choose_preprocessing)
+/// and stored with a fit, so that validation records are processed alike.
+struct PreprocessOptions {
+  double cutoff_hz = 0.0;        // derivative low-pass (z, and the excitation in the equation error); 0: from the spectra
+  double drive_cutoff_hz = 0.0;  // low-pass of the excitation that drives the simulation; 0: from the spectra
+  double cutoff_margin = 1.5;    // cutoffs are this many times the band edge
+  double fit_window_cycles = 25; // output-error fit window: this many cycles of the slowest substantial component ...
+  double fit_window_min_s = 4;   // ... and at least this long
+};
+
+inline double record_sample_rate(const Record& r) {
+  return r.sample_rate_hz > 0 ? r.sample_rate_hz : double(r.t.size() - 1) / (r.t.back() - r.t.front());
+}
+
+/// Cutoffs for one record from its spectra: the derivative cutoff above the band where z stands above
+/// its noise (margin x band edge, at least 20 cycles per record length and fs/1000, at most fs/5; fs/50
+/// when nothing stands above the noise); the drive cutoff above the excitation's own band as well.
+struct Cutoffs {
+  double derivative_hz = 0, drive_hz = 0;
+  ResponseBand z_band, excitation_band;
+};
+inline Cutoffs record_cutoffs(const Record& r, double fs, const PreprocessOptions& o = {}) {
+  Cutoffs c;
+  const double T = r.t.back() - r.t.front();
+  c.z_band = response_band(r.z, fs, noise_floor(r.z));
+  c.excitation_band = response_band(r.excitation, fs, noise_floor(r.excitation));
+  const double lo = std::min(fs / 5, std::max(20.0 / T, fs / 1000)), hi = fs / 5;
+  c.derivative_hz = c.z_band.edge_hz > 0 ? std::clamp(o.cutoff_margin * c.z_band.edge_hz, lo, hi) : fs / 50;
+  c.drive_hz = std::clamp(std::max(c.derivative_hz, o.cutoff_margin * c.excitation_band.edge_hz), c.derivative_hz, 0.4 * fs);
+  return c;
+}
+
+/// One preprocessing for a whole data set, so that all its records are filtered alike: each cutoff
+/// not fixed by `o` is the widest any record needs (record_cutoffs). `widest` names that record.
+struct DataSetCutoffs {
+  PreprocessOptions options;        // with both cutoffs fixed
+  std::string derivative_from, drive_from;   // the records that set them ("" when fixed by the caller)
+  double derivative_band_hz = 0;    // the band edge of that record's z
+};
+inline DataSetCutoffs choose_cutoffs(const std::vector<Record>& records, const PreprocessOptions& o = {}) {
+  DataSetCutoffs out;
+  out.options = o;
+  double derivative = 0, drive = 0;
+  for (const Record& r : records) {
+    if (o.cutoff_hz > 0 && o.drive_cutoff_hz > 0) break;
+    const Cutoffs c = record_cutoffs(r, record_sample_rate(r), o);
+    if (c.derivative_hz > derivative) derivative = c.derivative_hz, out.derivative_from = r.name, out.derivative_band_hz = c.z_band.edge_hz;
+    if (c.drive_hz > drive) drive = c.drive_hz, out.drive_from = r.name;
+  }
+  if (!(o.cutoff_hz > 0)) out.options.cutoff_hz = derivative;
+  if (!(o.drive_cutoff_hz > 0)) out.options.drive_cutoff_hz = std::max(drive, out.options.cutoff_hz);
+  return out;
 }
 
 /// A record ready for identification (all arrays have the record's length).
@@ -117,74 +271,93 @@ struct PreparedRecord {
   const Record* record = nullptr;
   double fs = 0.0;                  // Hz
   double dt = 0.0;                  // s, mean sampling interval
-  double f0 = 0.0;                  // Hz, excitation (or dominant) frequency
-  double cutoff_hz = 0.0;           // Hz, low-pass cutoff used for derivatives
+  double f0 = 0.0;                  // Hz, the nominal (stepped-sine) frequency if known, else characteristic_hz;
+                                    // only the per-record harmonic diagnosis uses it
+  double characteristic_hz = 0.0;   // Hz, spectral centroid of the response band of z (for sizing only)
+  double band_hz = 0.0;             // Hz, edge of the band where z stands above its noise (0: nowhere)
+  double fit_window_s = 0.0;        // s, how long an output-error fit window must be
+  double cutoff_hz = 0.0;           // Hz, low-pass cutoff used for derivatives (and the excitation beside them)
+  double drive_cutoff_hz = 0.0;     // Hz, low-pass of the excitation that drives the simulation
   double noise_z = 0.0;             // m, estimated standard deviation of the z sensor noise
   double noise_v = 0.0;             // m/s, that noise after filtering and differentiation
   std::vector<double> z, v, a;      // filtered displacement, velocity, acceleration
-  std::vector<double> excitation;   // filtered excitation (base acceleration or force)
+  std::vector<double> excitation;   // excitation filtered like z (base acceleration or force), for the equation error
+  std::vector<double> drive;        // excitation filtered only above its band and z's: drives the simulation
   std::size_t edge = 0;             // samples at each end spoiled by the filter, skipped by equation error
   double z_rms = 0.0;               // m, rms of z about its mean (NRMSE denominator)
   double v_rms = 0.0;
   double excitation_rms = 0.0;
 };
 
-struct PreprocessOptions {
-  double cutoff_hz = 0.0;           // 0: automatic, clamp(10 f0, fs/50, fs/5)
-  double cutoff_harmonics = 10.0;
-};
+namespace detail {
+/// Standard deviation of the velocity that white noise of unit variance on z gives after the
+/// filter and the central difference, measured on pseudo-random noise.
+inline double derivative_noise_gain(std::size_t n, double cutoff_hz, double fs, double dt) {
+  const std::size_t m = std::min<std::size_t>(n, 8192);
+  std::vector<double> w(m);
+  std::uint64_t state = 0x9E3779B97F4A7C15ull;
+  for (double& x : w) {
+    double acc = 0;  // sum of 12 uniforms - 6: unit variance, near Gaussian
+    for (int k = 0; k < 12; ++k) {
+      state = state * 6364136223846793005ull + 1442695040888963407ull;
+      acc += double(state >> 11) / 9007199254740992.0;
+    }
+    x = acc - 6.0;
+  }
+  const auto wf = zero_phase_lowpass(w, cutoff_hz, fs);
+  double g = 0;
+  std::size_t count = 0;
+  for (std::size_t i = m / 8; i + m / 8 < m; ++i, ++count) g += std::pow((wf[i + 1] - wf[i - 1]) / (2 * dt), 2);
+  return std::sqrt(g / double(std::max<std::size_t>(count, 1)));
+}
+/// Velocity and acceleration by central differences on a possibly non-uniform grid.
+inline void differentiate(const std::vector<double>& t, const std::vector<double>& z, std::vector<double>& v,
+                          std::vector<double>& a) {
+  const std::size_t n = t.size();
+  v.assign(n, 0.0);
+  a.assign(n, 0.0);
+  for (std::size_t i = 1; i + 1 < n; ++i) {
+    const double h0 = t[i] - t[i - 1], h1 = t[i + 1] - t[i];
+    v[i] = (z[i + 1] - z[i - 1]) / (h0 + h1);
+    a[i] = 2.0 * (h0 * z[i + 1] - (h0 + h1) * z[i] + h1 * z[i - 1]) / (h0 * h1 * (h0 + h1));
+  }
+  v[0] = (z[1] - z[0]) / (t[1] - t[0]);
+  v[n - 1] = (z[n - 1] - z[n - 2]) / (t[n - 1] - t[n - 2]);
+  a[0] = a[1];
+  a[n - 1] = a[n - 2];
+}
+}  // namespace detail
 
-/// Filters a record and differentiates it. f0 is the record's nominal frequency if
-/// its metadata gives one, else the dominant spectral peak of z.
+/// Filters a record and differentiates it. Cutoffs not fixed by the options are chosen from this
+/// record's spectra (record_cutoffs); a data set fixes them for all its records (make_dataset).
 inline PreparedRecord preprocess(const Record& r, const PreprocessOptions& o = {}) {
   PreparedRecord p;
   p.record = &r;
   const std::size_t n = r.t.size();
   if (n < 3) throw InvalidParameter(r.path + ": a record needs at least 3 samples");
-  p.fs = r.sample_rate_hz > 0 ? r.sample_rate_hz : double(n - 1) / (r.t.back() - r.t.front());
+  p.fs = record_sample_rate(r);
   p.dt = (r.t.back() - r.t.front()) / double(n - 1);
-  p.f0 = std::isfinite(r.nominal_frequency_hz) && r.nominal_frequency_hz > 0 ? r.nominal_frequency_hz
-                                                                              : dominant_frequency(r.z, p.fs);
-  p.cutoff_hz = o.cutoff_hz > 0 ? std::min(o.cutoff_hz, 0.45 * p.fs)
-                                : std::clamp(o.cutoff_harmonics * p.f0, p.fs / 50.0, p.fs / 5.0);
+  const Cutoffs c = record_cutoffs(r, p.fs, o);
+  p.band_hz = c.z_band.edge_hz;
+  p.characteristic_hz = c.z_band.centroid_hz > 0 ? c.z_band.centroid_hz : p.fs / 50;
+  const bool tone = std::isfinite(r.nominal_frequency_hz) && r.nominal_frequency_hz > 0;
+  p.f0 = tone ? r.nominal_frequency_hz : p.characteristic_hz;
+  // a stepped sine needs cycles of its tone; any other record cycles of its slowest substantial component
+  const double slow_hz = tone ? r.nominal_frequency_hz : (c.z_band.slow_hz > 0 ? c.z_band.slow_hz : p.characteristic_hz);
+  p.fit_window_s = std::max(o.fit_window_min_s, o.fit_window_cycles / slow_hz);
+  p.cutoff_hz = o.cutoff_hz > 0 ? std::min(o.cutoff_hz, 0.45 * p.fs) : c.derivative_hz;
+  p.drive_cutoff_hz = o.drive_cutoff_hz > 0 ? std::min(o.drive_cutoff_hz, 0.45 * p.fs) : c.drive_hz;
+  p.drive_cutoff_hz = std::max(p.drive_cutoff_hz, p.cutoff_hz);
   p.noise_z = noise_floor(r.z);
   p.z = zero_phase_lowpass(r.z, p.cutoff_hz, p.fs);
   p.excitation = zero_phase_lowpass(r.excitation, p.cutoff_hz, p.fs);
-  p.v.assign(n, 0.0);
-  p.a.assign(n, 0.0);
-  for (std::size_t i = 1; i + 1 < n; ++i) {
-    const double h0 = r.t[i] - r.t[i - 1], h1 = r.t[i + 1] - r.t[i];
-    p.v[i] = (p.z[i + 1] - p.z[i - 1]) / (h0 + h1);
-    p.a[i] = 2.0 * (h0 * p.z[i + 1] - (h0 + h1) * p.z[i] + h1 * p.z[i - 1]) / (h0 * h1 * (h0 + h1));
-  }
-  p.v[0] = (p.z[1] - p.z[0]) / (r.t[1] - r.t[0]);
-  p.v[n - 1] = (p.z[n - 1] - p.z[n - 2]) / (r.t[n - 1] - r.t[n - 2]);
-  p.a[0] = p.a[1];
-  p.a[n - 1] = p.a[n - 2];
-  {
-    // noise gain of filter + central difference, measured on unit pseudo-random white noise
-    const std::size_t m = std::min<std::size_t>(n, 8192);
-    std::vector<double> w(m);
-    std::uint64_t state = 0x9E3779B97F4A7C15ull;
-    for (double& x : w) {
-      double acc = 0;  // sum of 12 uniforms - 6: unit variance, near Gaussian
-      for (int k = 0; k < 12; ++k) {
-        state = state * 6364136223846793005ull + 1442695040888963407ull;
-        acc += double(state >> 11) / 9007199254740992.0;
-      }
-      x = acc - 6.0;
-    }
-    const auto wf = zero_phase_lowpass(w, p.cutoff_hz, p.fs);
-    double g = 0;
-    std::size_t count = 0;
-    for (std::size_t i = m / 8; i + m / 8 < m; ++i, ++count) g += std::pow((wf[i + 1] - wf[i - 1]) / (2 * p.dt), 2);
-    p.noise_v = p.noise_z * std::sqrt(g / double(std::max<std::size_t>(count, 1)));
-  }
+  p.drive = zero_phase_lowpass(r.excitation, p.drive_cutoff_hz, p.fs);
+  detail::differentiate(r.t, p.z, p.v, p.a);
+  p.noise_v = p.noise_z * detail::derivative_noise_gain(n, p.cutoff_hz, p.fs, p.dt);
   p.edge = std::min<std::size_t>(n / 4, std::size_t(std::ceil(p.fs / p.cutoff_hz)) + 2);
-  double mz = 0, me = 0;
-  for (std::size_t i = 0; i < n; ++i) mz += r.z[i], me += r.excitation[i];
+  double mz = 0;
+  for (std::size_t i = 0; i < n; ++i) mz += r.z[i];
   mz /= double(n);
-  me /= double(n);
   for (std::size_t i = 0; i < n; ++i) {
     p.z_rms += (r.z[i] - mz) * (r.z[i] - mz);
     p.v_rms += p.v[i] * p.v[i];
