@@ -99,7 +99,7 @@ inline nlohmann::json preprocessing_json(const DataSet& d) {
                      "it at derivative_cutoff_hz (velocity and acceleration by central differences), the excitation "
                      "that drives the simulation at drive_cutoff_hz"},
           {"derivative_cutoff_hz", o.cutoff_hz}, {"drive_cutoff_hz", o.drive_cutoff_hz},
-          {"cutoff_margin", o.cutoff_margin}, {"fit_window_cycles", o.fit_window_cycles},
+          {"cutoff_margin", o.cutoff_margin}, {"bulk_factor", o.bulk_factor}, {"fit_window_cycles", o.fit_window_cycles},
           {"fit_window_min_s", o.fit_window_min_s}, {"records", recs}};
 }
 
@@ -246,6 +246,7 @@ inline bool preprocessing_from_report(const nlohmann::json& data, const std::str
   o.cutoff_hz = report_positive(p, file, where, "derivative_cutoff_hz", true);
   o.drive_cutoff_hz = report_positive(p, file, where, "drive_cutoff_hz", true);
   if (const double x = report_positive(p, file, where, "cutoff_margin", false); x > 0) o.cutoff_margin = x;
+  if (const double x = report_positive(p, file, where, "bulk_factor", false); x > 0) o.bulk_factor = x;
   if (const double x = report_positive(p, file, where, "fit_window_cycles", false); x > 0) o.fit_window_cycles = x;
   if (const double x = report_positive(p, file, where, "fit_window_min_s", false); x > 0) o.fit_window_min_s = x;
   return true;

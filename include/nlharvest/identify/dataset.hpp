@@ -248,18 +248,27 @@ inline void set_mass(DataSet& d, const DataSetOptions& o) {
 inline void prepare_records(DataSet& d, const DataSetOptions& o) {
   const DataSetCutoffs cut = choose_cutoffs(d.records, o.preprocess);
   d.preprocessing = cut.options;
-  char buf[360];
+  char buf[480];
   if (!cut.derivative_from.empty())
     std::snprintf(buf, sizeof buf,
-                  "derivative low-pass %.4g Hz for every record: %.3g x the widest band where z stands above its "
-                  "noise (%.4g Hz, record %s); the simulation is driven by the excitation low-passed at %.4g Hz",
-                  d.preprocessing.cutoff_hz, o.preprocess.cutoff_margin, cut.derivative_band_hz,
-                  cut.derivative_from.c_str(), d.preprocessing.drive_cutoff_hz);
+                  "derivative low-pass %.4g Hz for every record, the widest any needs (record %s: z stands above "
+                  "its noise up to %.4g Hz, 99%% of its power lies below %.4g Hz; cutoff max(%.3g x the first, %.3g "
+                  "x the second) within [max(20/duration, fs/1000), fs/5]); the simulation is driven by the "
+                  "excitation low-passed at %.4g Hz",
+                  d.preprocessing.cutoff_hz, cut.derivative_from.c_str(), cut.derivative_band_hz, cut.derivative_bulk_hz,
+                  o.preprocess.cutoff_margin, o.preprocess.bulk_factor, d.preprocessing.drive_cutoff_hz);
   else
     std::snprintf(buf, sizeof buf,
                   "derivative low-pass %.4g Hz, simulation drive low-pass %.4g Hz for every record (as given)",
                   d.preprocessing.cutoff_hz, d.preprocessing.drive_cutoff_hz);
   d.notes.push_back(buf);
+  if (cut.drive_widened) {
+    std::snprintf(buf, sizeof buf,
+                  "the records' excitation occupies a wider band than the given drive low-pass (%.4g Hz): the drive "
+                  "is low-passed at %.4g Hz, so no input is filtered out",
+                  o.preprocess.drive_cutoff_hz, d.preprocessing.drive_cutoff_hz);
+    d.notes.push_back(buf);
+  }
   for (const Record& r : d.records) d.prepared.push_back(preprocess(r, d.preprocessing));
 }
 

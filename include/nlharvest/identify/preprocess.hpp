@@ -106,27 +106,28 @@ inline void fft(std::vector<std::complex<double>>& x) {
 }
 }  // namespace detail
 
-/// Averaged periodogram (Welch: 4-term Blackman-Harris segments, half overlapping) of a
-/// signal, as a variance density per bin: white noise of variance s^2 gives s^2 in every bin.
+/// Averaged periodogram (Welch: 4-term Blackman-Harris segments, half overlapping, each segment's
+/// mean removed) of a signal, as a variance density per bin: white noise of variance s^2 gives s^2
+/// in every bin, and sum_k 2 density_k / L over bins 1 .. L/2 is the variance.
 struct Spectrum {
   double df = 0;                   // Hz, bin spacing
   std::vector<double> density;     // bins 0 .. L/2
+  std::size_t length = 0;          // L, samples per segment
 };
 
-/// Spectrum of x itself, estimated on its second differences (prewhitened, so that the
-/// window's leakage from a large slow component does not hide a small fast one) and
-/// divided by the second difference's gain 16 sin^4(pi f / fs); bin 0 is left 0.
-inline Spectrum prewhitened_spectrum(const std::vector<double>& x, double fs) {
-  Spectrum s;
-  const std::size_t n = x.size();
-  if (n < 16) return s;
+namespace detail {
+/// Welch segment length for n samples: a power of two giving at least three half-overlapping segments.
+inline std::size_t welch_length(std::size_t n) {
   std::size_t L = 16;
-  while (2 * L <= n / 2 && L < (std::size_t(1) << 16)) L *= 2;   // at least three half-overlapping segments
-  std::vector<double> d(n - 2);
-  for (std::size_t i = 1; i + 1 < n; ++i) d[i - 1] = x[i + 1] - 2 * x[i] + x[i - 1];
+  while (2 * L <= n / 2 && L < (std::size_t(1) << 16)) L *= 2;
+  return L;
+}
+inline Spectrum welch(const std::vector<double>& x, double fs, std::size_t L) {
+  Spectrum s;
+  s.length = L;
   std::vector<double> w(L);
   double w2 = 0;
-  for (std::size_t i = 0; i < L; ++i) {
+  for (std::size_t i = 0; i < L; ++i) {   // 4-term Blackman-Harris: sidelobes 92 dB down
     const double a = 2 * pi * double(i) / double(L);
     w[i] = 0.35875 - 0.48829 * std::cos(a) + 0.14128 * std::cos(2 * a) - 0.01168 * std::cos(3 * a);
     w2 += w[i] * w[i];
@@ -135,19 +136,34 @@ inline Spectrum prewhitened_spectrum(const std::vector<double>& x, double fs) {
   s.density.assign(L / 2 + 1, 0.0);
   std::vector<std::complex<double>> buf(L);
   std::size_t segments = 0;
-  for (std::size_t begin = 0; begin + L <= d.size(); begin += L / 2, ++segments) {
+  for (std::size_t begin = 0; begin + L <= x.size(); begin += L / 2, ++segments) {
     double mean = 0;
-    for (std::size_t i = 0; i < L; ++i) mean += d[begin + i];
+    for (std::size_t i = 0; i < L; ++i) mean += x[begin + i];
     mean /= double(L);
-    for (std::size_t i = 0; i < L; ++i) buf[i] = (d[begin + i] - mean) * w[i];
-    detail::fft(buf);
+    for (std::size_t i = 0; i < L; ++i) buf[i] = (x[begin + i] - mean) * w[i];
+    fft(buf);
     for (std::size_t k = 0; k <= L / 2; ++k) s.density[k] += std::norm(buf[k]) / w2;
   }
-  for (std::size_t k = 1; k <= L / 2; ++k) {
-    const double g = std::pow(2 * std::sin(pi * double(k) / double(L)), 4);
-    s.density[k] /= double(std::max<std::size_t>(segments, 1)) * g;
-  }
-  s.density[0] = 0.0;
+  for (double& v : s.density) v /= double(std::max<std::size_t>(segments, 1));
+  return s;
+}
+}  // namespace detail
+
+/// Spectrum of x, estimated on its second differences (prewhitened, so that the window's leakage
+/// from a large slow component does not hide a small fast one) and divided by the second
+/// difference's gain 16 sin^4(pi f / fs). The bins within the window's main lobe around 0 Hz
+/// (bins 0-3) are taken from the spectrum of x itself, where that division
+/// would amplify leakage.
+inline Spectrum prewhitened_spectrum(const std::vector<double>& x, double fs) {
+  const std::size_t n = x.size();
+  if (n < 16) return {};
+  const std::size_t L = detail::welch_length(n);
+  std::vector<double> d(n - 2);
+  for (std::size_t i = 1; i + 1 < n; ++i) d[i - 1] = x[i + 1] - 2 * x[i] + x[i - 1];
+  Spectrum s = detail::welch(d, fs, L);
+  const Spectrum direct = detail::welch(x, fs, L);
+  for (std::size_t k = 0; k < s.density.size(); ++k)
+    s.density[k] = k < 4 ? direct.density[k] : s.density[k] / std::pow(2 * std::sin(pi * double(k) / double(L)), 4);
   return s;
 }
 
@@ -156,58 +172,56 @@ struct ResponseBand {
   double edge_hz = 0;       // band edge: the ideal low-pass cutoff that best separates signal from noise; 0: no signal
   double centroid_hz = 0;   // spectral centroid of the signal power (noise removed) below the edge
   double slow_hz = 0;       // frequency below which a quarter of that power lies: the slowest substantial component
+  double bulk_hz = 0;       // frequency below which 99% of it lies
 };
 
+namespace detail {
+/// Bin of the ideal low-pass cutoff that minimises the estimated derivative error: noise power kept
+/// below plus signal power lost above, both weighted by f^2 (0: no bin from `first` on is worth keeping).
+inline std::size_t best_cutoff_bin(const std::vector<double>& density, double noise, std::size_t first) {
+  double lost = 0;   // signal power above the bin, weighted by k^2
+  for (std::size_t k = first; k < density.size(); ++k) lost += std::max(0.0, density[k] - noise) * double(k * k);
+  double kept_noise = 0, best = lost;
+  std::size_t edge = 0;
+  for (std::size_t k = first; k < density.size(); ++k) {
+    lost -= std::max(0.0, density[k] - noise) * double(k * k);
+    kept_noise += noise * double(k * k);
+    if (lost + kept_noise < best) best = lost + kept_noise, edge = k;
+  }
+  return edge;
+}
+}  // namespace detail
+
 /// Response band of x (sampled at fs, white noise of standard deviation noise_sd). The edge minimises
-/// the estimated error of the derivative behind an ideal low-pass at that frequency, noise power kept
-/// below plus signal power lost above, both weighted by f^2: so it lies where the signal sinks into
-/// the noise, and an isolated spike far above the band (a sensor artefact) does not move it.
-/// The first bins (the window's main lobe around 0 Hz) are not resolved: their power counts as slow.
+/// the estimated error of the derivative behind an ideal low-pass at that frequency, so it lies where
+/// the signal sinks into the noise, and an isolated spike far above the band (a sensor artefact) does
+/// not move it. The first bins (the window's main lobe around 0 Hz) count as slow power only.
 inline ResponseBand response_band(const std::vector<double>& x, double fs, double noise_sd) {
   ResponseBand b;
   const Spectrum s = prewhitened_spectrum(x, fs);
   const std::size_t K = s.density.size(), first = 4;
   if (K < 2 * first) return b;
-  const double L = double(2 * (K - 1));
   double peak = 0;
-  for (double v : s.density) peak = std::max(peak, v);
+  for (std::size_t k = first; k < K; ++k) peak = std::max(peak, s.density[k]);
   // a noise-free (simulated) record: the floor is then the rounding of the spectrum
   const double noise = std::max(noise_sd * noise_sd, 1e-24 * peak);
-  double lost = 0;   // signal power above k, weighted by k^2
-  for (std::size_t k = first; k < K; ++k) lost += std::max(0.0, s.density[k] - noise) * double(k * k);
-  double kept_noise = 0, best = lost;
-  std::size_t edge = 0;
-  for (std::size_t k = first; k < K; ++k) {
-    lost -= std::max(0.0, s.density[k] - noise) * double(k * k);
-    kept_noise += noise * double(k * k);
-    if (lost + kept_noise < best) best = lost + kept_noise, edge = k;
-  }
+  const std::size_t edge = detail::best_cutoff_bin(s.density, noise, first);
   if (edge == 0) return b;
   b.edge_hz = double(edge) * s.df;
-  // one-sided power per bin: 2 density / L; what the resolved bins miss of the variance is slow
-  double mean = 0, var = 0;
-  for (double v : x) mean += v;
-  mean /= double(x.size());
-  for (double v : x) var += (v - mean) * (v - mean);
-  var /= double(x.size());
-  double resolved = 0, moment = 0;
-  for (std::size_t k = first; k <= edge; ++k) {
-    const double p = 2.0 * std::max(0.0, s.density[k] - noise) / L;
-    resolved += p;
-    moment += p * double(k) * s.df;
-  }
-  const double slow = std::max(0.0, var - noise - resolved);
-  const double total = slow + resolved;
+  // one-sided power per bin (2 density / L), noise removed; bins 1 .. first-1 come from the direct spectrum
+  std::vector<double> power(edge + 1, 0.0);
+  const double L = double(s.length);
+  for (std::size_t k = 1; k <= edge; ++k) power[k] = 2.0 * std::max(0.0, s.density[k] - noise) / L;
+  double total = 0, moment = 0;
+  for (std::size_t k = 1; k <= edge; ++k) total += power[k], moment += power[k] * double(k) * s.df;
   if (!(total > 0)) return b;
-  b.centroid_hz = (moment + slow * 0.5 * double(first) * s.df) / total;
-  if (slow >= 0.25 * total) {
-    b.slow_hz = s.df;   // below the resolution: as slow as the record can tell
-  } else {
-    double acc = slow;
-    for (std::size_t k = first; k <= edge && !(b.slow_hz > 0); ++k) {
-      acc += 2.0 * std::max(0.0, s.density[k] - noise) / L;
-      if (acc >= 0.25 * total) b.slow_hz = double(k) * s.df;
-    }
+  b.centroid_hz = moment / total;
+  double acc = 0;
+  for (std::size_t k = 1; k <= edge; ++k) {
+    acc += power[k];
+    const double f = double(k) * s.df;
+    if (!(b.slow_hz > 0) && acc >= 0.25 * total) b.slow_hz = f;
+    if (!(b.bulk_hz > 0) && acc >= 0.99 * total) b.bulk_hz = f;
   }
   return b;
 }
@@ -216,8 +230,10 @@ inline ResponseBand response_band(const std::vector<double>& x, double fs, doubl
 /// and stored with a fit, so that validation records are processed alike.
 struct PreprocessOptions {
   double cutoff_hz = 0.0;        // derivative low-pass (z, and the excitation in the equation error); 0: from the spectra
-  double drive_cutoff_hz = 0.0;  // low-pass of the excitation that drives the simulation; 0: from the spectra
-  double cutoff_margin = 1.5;    // cutoffs are this many times the band edge
+  double drive_cutoff_hz = 0.0;  // low-pass of the excitation that drives the simulation: at least this, and
+                                 // above the band the records' excitation and response occupy
+  double cutoff_margin = 1.5;    // cutoffs are this many times the band edge ...
+  double bulk_factor = 2.5;      // ... and this many times the frequency below which 99% of z's power lies
   double fit_window_cycles = 25; // output-error fit window: this many cycles of the slowest substantial component ...
   double fit_window_min_s = 4;   // ... and at least this long
 };
@@ -228,7 +244,8 @@ inline double record_sample_rate(const Record& r) {
 
 /// Cutoffs for one record from its spectra: the derivative cutoff above the band where z stands above
 /// its noise (margin x band edge, at least 20 cycles per record length and fs/1000, at most fs/5; fs/50
-/// when nothing stands above the noise); the drive cutoff above the excitation's own band as well.
+/// when nothing stands above the noise); the drive cutoff above the excitation's own band and z's as
+/// well (at most 0.4 fs): the simulation's input loses only sensor noise.
 struct Cutoffs {
   double derivative_hz = 0, drive_hz = 0;
   ResponseBand z_band, excitation_band;
@@ -239,30 +256,40 @@ inline Cutoffs record_cutoffs(const Record& r, double fs, const PreprocessOption
   c.z_band = response_band(r.z, fs, noise_floor(r.z));
   c.excitation_band = response_band(r.excitation, fs, noise_floor(r.excitation));
   const double lo = std::min(fs / 5, std::max(20.0 / T, fs / 1000)), hi = fs / 5;
-  c.derivative_hz = c.z_band.edge_hz > 0 ? std::clamp(o.cutoff_margin * c.z_band.edge_hz, lo, hi) : fs / 50;
-  c.drive_hz = std::clamp(std::max(c.derivative_hz, o.cutoff_margin * c.excitation_band.edge_hz), c.derivative_hz, 0.4 * fs);
+  // where the signal sinks into the noise, with a margin; and far enough above the bulk of the
+  // response that the filter leaves it unattenuated (the margin alone is tight when the band edge
+  // lies just above a decaying or weak tone)
+  const double needed = std::max(o.cutoff_margin * c.z_band.edge_hz, o.bulk_factor * c.z_band.bulk_hz);
+  c.derivative_hz = c.z_band.edge_hz > 0 ? std::clamp(needed, lo, hi) : fs / 50;
+  const double excited = o.cutoff_margin * std::max(c.z_band.edge_hz, c.excitation_band.edge_hz);
+  c.drive_hz = std::max(c.derivative_hz, std::min(excited, 0.4 * fs));
   return c;
 }
 
-/// One preprocessing for a whole data set, so that all its records are filtered alike: each cutoff
-/// not fixed by `o` is the widest any record needs (record_cutoffs). `widest` names that record.
+/// One preprocessing for a whole data set, so that all its records are filtered alike: the derivative
+/// cutoff is the one given, else the widest any record needs (record_cutoffs); the drive cutoff is at
+/// least the one given and at least what any record's excitation needs (never filter out input).
 struct DataSetCutoffs {
   PreprocessOptions options;        // with both cutoffs fixed
-  std::string derivative_from, drive_from;   // the records that set them ("" when fixed by the caller)
-  double derivative_band_hz = 0;    // the band edge of that record's z
+  std::string derivative_from;      // the record that set the derivative cutoff ("" when given)
+  double derivative_band_hz = 0;    // the band edge of that record's z ...
+  double derivative_bulk_hz = 0;    // ... and the frequency below which 99% of its power lies
+  bool drive_widened = false;       // a drive cutoff was given, and the records' excitation needed more
 };
 inline DataSetCutoffs choose_cutoffs(const std::vector<Record>& records, const PreprocessOptions& o = {}) {
   DataSetCutoffs out;
   out.options = o;
   double derivative = 0, drive = 0;
   for (const Record& r : records) {
-    if (o.cutoff_hz > 0 && o.drive_cutoff_hz > 0) break;
     const Cutoffs c = record_cutoffs(r, record_sample_rate(r), o);
-    if (c.derivative_hz > derivative) derivative = c.derivative_hz, out.derivative_from = r.name, out.derivative_band_hz = c.z_band.edge_hz;
-    if (c.drive_hz > drive) drive = c.drive_hz, out.drive_from = r.name;
+    if (c.derivative_hz > derivative) derivative = c.derivative_hz, out.derivative_from = r.name, out.derivative_band_hz = c.z_band.edge_hz,
+      out.derivative_bulk_hz = c.z_band.bulk_hz;
+    drive = std::max(drive, c.drive_hz);
   }
-  if (!(o.cutoff_hz > 0)) out.options.cutoff_hz = derivative;
-  if (!(o.drive_cutoff_hz > 0)) out.options.drive_cutoff_hz = std::max(drive, out.options.cutoff_hz);
+  if (o.cutoff_hz > 0) out.derivative_from.clear(), out.derivative_band_hz = 0;
+  else out.options.cutoff_hz = derivative;
+  out.options.drive_cutoff_hz = std::max({o.drive_cutoff_hz, drive, out.options.cutoff_hz});
+  out.drive_widened = o.drive_cutoff_hz > 0 && out.options.drive_cutoff_hz > o.drive_cutoff_hz;
   return out;
 }
 

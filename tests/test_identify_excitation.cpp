@@ -1,0 +1,202 @@
+// Identification from records of any excitation: the preprocessing picks its
+// cutoffs from the spectra (no dominant frequency, no number of cycles), a
+// fit's preprocessing is re-used when validating on other records, and a
+// closed-loop record without controller gains gets its controller fitted.
+#include <catch2/catch.hpp>
+
+#include <nlharvest/nlharvest.hpp>
+
+#include "nlh_app/identify_app.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <random>
+#include <string>
+#include <vector>
+
+using namespace nlh;
+
+namespace {
+constexpr double fs_hz = 500, M_kg = 1.0, k_N_m = 3948.0, c_N_s_m = 10.0, k3_N_m3 = 2e8;
+
+/// A force-driven record of a Duffing oscillator (M, c, k, k3 above) simulated from (z0, 0) with the
+/// sampled force, and what the sensors read: z and the force with white noise. `v_true` gets the velocity.
+Record duffing_record(const std::string& name, const std::vector<double>& force, double z0, unsigned seed,
+                      std::vector<double>* v_true = nullptr, double noise_z_m = 1e-6, double noise_force_N = 0.01) {
+  std::vector<double> t(force.size());
+  for (std::size_t i = 0; i < t.size(); ++i) t[i] = double(i) / fs_hz;
+  Oscillator<LinearViscous, Forces<LinearSpring, CubicSpring>, SampledForce> osc(
+      M_kg, LinearViscous{c_N_s_m}, Forces(LinearSpring{k_N_m}, CubicSpring{k3_N_m3}), SampledForce{SampledSignal(t, force)},
+      M_kg);
+  IntegrationOptions o;
+  o.rtol = 1e-9;
+  o.z_scale = 1e-3;
+  o.v_scale = 0.06;
+  const Trajectory tr = simulate(osc, t, z0, 0.0, o);
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> gauss(0.0, 1.0);
+  Record r;
+  r.name = name;
+  r.path = name + ".csv";
+  r.drive = Drive::force;
+  r.sample_rate_hz = fs_hz;
+  r.t = t;
+  r.z = tr.z;
+  r.excitation = force;
+  for (double& z : r.z) z += noise_z_m * gauss(rng);
+  for (double& f : r.excitation) f += noise_force_N * gauss(rng);
+  if (v_true) *v_true = tr.v;
+  return r;
+}
+
+/// Sum of equal sines at every 1/T Hz from f_lo to f_hi with random phases, scaled to rms `rms`.
+std::vector<double> multisine(double f_lo, double f_hi, double seconds, double rms, unsigned seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> phase(0, 2 * pi);
+  const std::size_t n = std::size_t(seconds * fs_hz);
+  std::vector<double> f(n, 0.0);
+  for (double fk = f_lo; fk <= f_hi; fk += 1.0 / seconds) {
+    const double ph = phase(rng);
+    for (std::size_t i = 0; i < n; ++i) f[i] += std::sin(2 * pi * fk * double(i) / fs_hz + ph);
+  }
+  double s = 0;
+  for (double x : f) s += x * x;
+  for (double& x : f) x *= rms / std::sqrt(s / double(n));
+  return f;
+}
+
+double relative_rms_error(const std::vector<double>& estimate, const std::vector<double>& truth, std::size_t skip) {
+  double e = 0, s = 0;
+  for (std::size_t i = skip; i + skip < truth.size(); ++i) e += std::pow(estimate[i] - truth[i], 2), s += truth[i] * truth[i];
+  return std::sqrt(e / s);
+}
+}  // namespace
+
+TEST_CASE("preprocessing of stepped-sine multisine chirp and free-decay records picks a cutoff above the response band") {
+  const double seconds = 8;
+  const std::size_t n = std::size_t(seconds * fs_hz);
+  struct Kind {
+    std::string name;
+    std::vector<double> force;
+    double z0, highest_hz;   // highest frequency the response is driven at (or rings at)
+  };
+  std::vector<Kind> kinds;
+  {
+    std::vector<double> sine(n), chirp(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      const double t = double(i) / fs_hz, ramp = std::min(1.0, t);
+      sine[i] = 2 * ramp * std::sin(2 * pi * 7 * t);
+      chirp[i] = 1 * std::sin(2 * pi * (2 * t + 0.5 * (28.0 / seconds) * t * t));   // 2 -> 30 Hz
+    }
+    kinds.push_back({"stepped_sine_7Hz", sine, 0.0, 3 * 7.0});   // the cubic spring's third harmonic
+    kinds.push_back({"multisine_2_40Hz", multisine(2, 40, seconds, 2, 5), 0.0, 40.0});
+    kinds.push_back({"chirp_2_30Hz", chirp, 0.0, 30.0});
+    kinds.push_back({"free_decay", std::vector<double>(n, 0.0), 2e-3, 10.0});
+  }
+  for (const Kind& k : kinds) {
+    std::vector<double> v_true;
+    const Record r = duffing_record(k.name, k.force, k.z0, 7, &v_true);
+    const PreparedRecord p = preprocess(r);
+    const double error = relative_rms_error(p.v, v_true, p.edge);
+    WARN(k.name << ": response band " << p.band_hz << " Hz, cutoff " << p.cutoff_hz << " Hz, drive cutoff "
+                << p.drive_cutoff_hz << " Hz, characteristic " << p.characteristic_hz << " Hz, fit window "
+                << p.fit_window_s << " s, z rms " << p.z_rms << " m, velocity error " << 100 * error << "%");
+    CHECK(p.cutoff_hz > k.highest_hz);
+    CHECK(p.cutoff_hz <= fs_hz / 5);
+    CHECK(p.drive_cutoff_hz >= p.cutoff_hz);
+    CHECK(error < 0.01);
+    CHECK(p.fit_window_s >= 4.0);
+  }
+}
+
+TEST_CASE("validating on a broadband record re-uses the training preprocessing") {
+  // training: a multisine 1-60 Hz; validation: white Gaussian noise whose amplitude grows 5-fold
+  const double seconds = 10;
+  const Record train = duffing_record("multisine", multisine(1, 60, seconds, 2, 3), 0.0, 1);
+  std::vector<double> noise(std::size_t(seconds * fs_hz));
+  std::mt19937_64 rng(9);
+  std::normal_distribution<double> gauss(0.0, 1.0);
+  for (std::size_t i = 0; i < noise.size(); ++i) noise[i] = (1.0 + 4.0 * double(i) / double(noise.size())) * gauss(rng);
+  const Record val = duffing_record("growing_noise", noise, 0.0, 2);
+
+  const DataSet d = make_dataset({train});
+  IdentifyOptions o;
+  o.start_laws = {"linear_damping", "linear_stiffness", "cubic_stiffness"};
+  o.max_effects = 0;
+  const auto id = identify<DefaultModel<>>(d, o);
+  INFO(summary(id));
+  CHECK(id.after.parameters.at("cubic_stiffness.k3").value == Approx(k3_N_m3).epsilon(0.02));
+
+  // the app's path: the report's data block -> the validation options -> the validation data set
+  const nlohmann::json report = {{"data", app::data_json(d)}};
+  std::vector<std::string> notes;
+  const DataSetOptions vo = app::validation_options(report, "report.json", {}, notes);
+  const DataSet dv = make_dataset({val}, vo, true);
+  const DataSet own = make_dataset({val});   // what validation would have chosen by itself
+  WARN("training cutoff " << d.preprocessing.cutoff_hz << " Hz (drive " << d.preprocessing.drive_cutoff_hz
+                          << " Hz); validation " << dv.preprocessing.cutoff_hz << " Hz (drive "
+                          << dv.preprocessing.drive_cutoff_hz << " Hz); the validation record alone would give "
+                          << own.preprocessing.cutoff_hz << " Hz");
+  CHECK(notes.empty());
+  CHECK(dv.preprocessing.cutoff_hz == d.preprocessing.cutoff_hz);
+  CHECK(dv.preprocessing.drive_cutoff_hz >= d.preprocessing.drive_cutoff_hz);
+  const Evaluation ev = evaluate(id.after.model, dv);
+  WARN("held-out NRMSE on the growing-noise record " << ev.errors.holdout << "%");
+  CHECK(ev.errors.holdout < 3.0);
+
+  // an older report (preprocessing as a per-record array) still validates, with a note
+  nlohmann::json older = report;
+  older["data"]["preprocessing"] = nlohmann::json::array();
+  notes.clear();
+  const DataSetOptions vo_old = app::validation_options(older, "old.json", {}, notes);
+  CHECK(vo_old.preprocess.cutoff_hz == 0.0);
+  REQUIRE(notes.size() == 1);
+  CHECK(notes[0].find("older nlh-identify") != std::string::npos);
+
+  // malformed preprocessing keys: the error names the file and the key
+  for (const nlohmann::json& bad : {nlohmann::json("fast"), nlohmann::json(-3.0), nlohmann::json(nullptr)}) {
+    nlohmann::json broken = report;
+    broken["data"]["preprocessing"]["derivative_cutoff_hz"] = bad;
+    try {
+      app::validation_options(broken, "broken.json", {}, notes);
+      FAIL("accepted derivative_cutoff_hz = " << bad.dump());
+    } catch (const InputError& e) {
+      CHECK(std::string(e.what()).find("broken.json: data.preprocessing.derivative_cutoff_hz") != std::string::npos);
+    }
+  }
+  nlohmann::json missing = report;
+  missing["data"]["preprocessing"].erase("drive_cutoff_hz");
+  CHECK_THROWS_WITH(app::validation_options(missing, "m.json", {}, notes),
+                    Catch::Contains("m.json: data.preprocessing.drive_cutoff_hz is missing"));
+}
+
+TEST_CASE("EMPS closed-loop record without controller gains: the controller is fitted and the loop closes") {
+  const auto t0 = std::chrono::steady_clock::now();
+  const DataSet d = make_dataset({read_record(NLH_SOURCE_DIR "/tests/data/emps/estimation.csv")});
+  // the benchmark's cascaded gains kp 160.18 1/s, kv 243.45 V/(m/s), gtau 35.1507 N/V
+  const double Kp = 35.1507 * 243.45 * 160.18, Kd = 35.1507 * 243.45;
+  const Controller& c = d.controller;
+  INFO("Kp " << c.position_gain << " N/m (benchmark " << Kp << "), Kd " << c.velocity_gain << " N s/m (benchmark "
+             << Kd << "), force NRMSE " << d.controller_fit.force_nrmse_percent << "%");
+  REQUIRE(d.controller_identified);
+  REQUIRE(d.closed_loop);
+  CHECK(c.position_gain / c.velocity_gain == Approx(160.18).epsilon(0.01));
+  CHECK(c.position_gain == Approx(Kp).epsilon(0.12));
+  CHECK(c.velocity_gain == Approx(Kd).epsilon(0.12));
+  CHECK(d.controller_fit.force_nrmse_percent < 5.0);
+  IdentifyOptions o;
+  o.candidates = {"force_offset"};
+  const auto id = identify<DefaultModel<>>(d, o);
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  INFO(summary(id));
+  WARN("EMPS without --controller: M " << id.after.parameters.at("M").value << " kg, Fv "
+                                       << id.after.parameters.at("linear_damping.c1").value << " N s/m, Fc "
+                                       << id.after.parameters.at("coulomb_friction.fs").value << " N; Kp "
+                                       << c.position_gain << " N/m, Kd " << c.velocity_gain << " N s/m, force NRMSE "
+                                       << d.controller_fit.force_nrmse_percent << "%; " << seconds << " s");
+  CHECK(id.effects_added == std::vector<std::string>{"force_offset"});
+  // the benchmark's inverse-model values (its DATA_EMPS example): M 95.1089 kg, Fv 203.5034 N s/m, Fc 20.3935 N
+  CHECK(id.after.parameters.at("M").value == Approx(95.1089).epsilon(0.03));
+  CHECK(id.after.parameters.at("linear_damping.c1").value == Approx(203.5034).epsilon(0.03));
+  CHECK(id.after.parameters.at("coulomb_friction.fs").value == Approx(20.3935).epsilon(0.03));
+}
