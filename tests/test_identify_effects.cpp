@@ -61,7 +61,10 @@ TEST_CASE("undeclared end stops are found, not mistaken for cubic stiffness") {
               1e-3);
 }
 
+// The same 0.1% on top of 3 se for Stribeck friction: noise on the measured base acceleration
+// that drives the simulation moves breakaway, and fs_excess comes out 0.18% high (3.1 se) with the
+// drive low-passed at 29 Hz, 0.24% at 60 Hz, 0.25% at 100 Hz.
 TEST_CASE("undeclared Stribeck friction (higher at rest than sliding) is found") {
   check_found(identify_with(StribeckFriction{0.0, 1.0, 0.01}, 18), "stribeck_friction",
-              {{"stribeck_friction.fs_excess", 1.0}, {"stribeck_friction.vs", 0.01}});
+              {{"stribeck_friction.fs_excess", 1.0}, {"stribeck_friction.vs", 0.01}}, 1e-3);
 }

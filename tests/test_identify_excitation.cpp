@@ -79,6 +79,7 @@ TEST_CASE("preprocessing of stepped-sine multisine chirp and free-decay records 
     std::string name;
     std::vector<double> force;
     double z0, highest_hz;   // highest frequency the response is driven at (or rings at)
+    double drive_hz;         // highest frequency in the force (0: none)
   };
   std::vector<Kind> kinds;
   {
@@ -88,10 +89,10 @@ TEST_CASE("preprocessing of stepped-sine multisine chirp and free-decay records 
       sine[i] = 2 * ramp * std::sin(2 * pi * 7 * t);
       chirp[i] = 1 * std::sin(2 * pi * (2 * t + 0.5 * (28.0 / seconds) * t * t));   // 2 -> 30 Hz
     }
-    kinds.push_back({"stepped_sine_7Hz", sine, 0.0, 3 * 7.0});   // the cubic spring's third harmonic
-    kinds.push_back({"multisine_2_40Hz", multisine(2, 40, seconds, 2, 5), 0.0, 40.0});
-    kinds.push_back({"chirp_2_30Hz", chirp, 0.0, 30.0});
-    kinds.push_back({"free_decay", std::vector<double>(n, 0.0), 2e-3, 10.0});
+    kinds.push_back({"stepped_sine_7Hz", sine, 0.0, 3 * 7.0, 7.0});   // the cubic spring's third harmonic
+    kinds.push_back({"multisine_2_40Hz", multisine(2, 40, seconds, 2, 5), 0.0, 40.0, 40.0});
+    kinds.push_back({"chirp_2_30Hz", chirp, 0.0, 30.0, 30.0});
+    kinds.push_back({"free_decay", std::vector<double>(n, 0.0), 2e-3, 10.0, 0.0});
   }
   for (const Kind& k : kinds) {
     std::vector<double> v_true;
@@ -103,7 +104,9 @@ TEST_CASE("preprocessing of stepped-sine multisine chirp and free-decay records 
                 << p.fit_window_s << " s, z rms " << p.z_rms << " m, velocity error " << 100 * error << "%");
     CHECK(p.cutoff_hz > k.highest_hz);
     CHECK(p.cutoff_hz <= fs_hz / 5);
-    CHECK(p.drive_cutoff_hz >= p.cutoff_hz);
+    // the drive keeps its own band; a drive of sensor noise alone is filtered like z
+    if (k.drive_hz > 0) CHECK(p.drive_cutoff_hz > k.drive_hz);
+    else CHECK(p.drive_cutoff_hz == p.cutoff_hz);
     CHECK(error < 0.01);
     CHECK(p.fit_window_s >= 4.0);
   }
@@ -184,6 +187,15 @@ TEST_CASE("EMPS closed-loop record without controller gains: the controller is f
   CHECK(c.position_gain == Approx(Kp).epsilon(0.12));
   CHECK(c.velocity_gain == Approx(Kd).epsilon(0.12));
   CHECK(d.controller_fit.force_nrmse_percent < 5.0);
+  {  // the report carries the fitted controller, and validation takes it from there
+    const nlohmann::json report = {{"data", app::data_json(d)}};
+    CHECK(report["data"]["controller_identified"] == true);
+    std::vector<std::string> notes;
+    const DataSetOptions vo = app::validation_options(report, "report.json", {}, notes);
+    CHECK(vo.controller.position_gain == c.position_gain);
+    CHECK(vo.controller.velocity_gain == c.velocity_gain);
+    CHECK_FALSE(vo.identify_controller);
+  }
   IdentifyOptions o;
   o.candidates = {"force_offset"};
   const auto id = identify<DefaultModel<>>(d, o);

@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <iostream>
 #include <sstream>
@@ -285,7 +286,14 @@ inline DataSetOptions validation_options(const nlohmann::json& old, const std::s
     if (!std::isfinite(dopt.mass_kg) && data.value("mass_known", false) && data.value("drive", "") == "base_acceleration")
       dopt.mass_kg = m;
     dopt.identify_controller = false;   // the fit's controller, or open loop as in the fit
-    if (!dopt.controller.known() && data.contains("controller")) dopt.controller = controller_from_report(data, file);
+    if (!dopt.controller.known() && data.contains("controller")) {
+      dopt.controller = controller_from_report(data, file);
+      char buf[200];
+      std::snprintf(buf, sizeof buf, "closed loop with the fit's controller: Kp = %.6g N/m, Kd = %.6g N s/m, Kf = %.6g N s/m%s",
+                    dopt.controller.position_gain, dopt.controller.velocity_gain, dopt.controller.feedforward_gain,
+                    data.value("controller_identified", false) ? " (fitted to the training records' force)" : "");
+      notes.push_back(buf);
+    }
     if (!preprocessing_from_report(data, file, dopt.preprocess))
       notes.push_back("the report does not hold its preprocessing (written by an older nlh-identify): the cutoffs "
                       "were estimated from these records, so they may differ from the fit's");

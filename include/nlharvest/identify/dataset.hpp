@@ -259,7 +259,7 @@ inline void prepare_records(DataSet& d, const DataSetOptions& o) {
                   o.preprocess.cutoff_margin, o.preprocess.bulk_factor, d.preprocessing.drive_cutoff_hz);
   else
     std::snprintf(buf, sizeof buf,
-                  "derivative low-pass %.4g Hz, simulation drive low-pass %.4g Hz for every record (as given)",
+                  "derivative low-pass %.4g Hz (as given), simulation drive low-pass %.4g Hz for every record",
                   d.preprocessing.cutoff_hz, d.preprocessing.drive_cutoff_hz);
   d.notes.push_back(buf);
   if (cut.drive_widened) {

@@ -3,6 +3,14 @@
 // channels), velocity and acceleration by central differences of the filtered
 // displacement, the same filter on the excitation (so its phase matches), and
 // an estimate of the displacement sensor's noise floor.
+//
+// Nothing here assumes a tone or a number of cycles: records may be stepped
+// sines, multisines, noise, chirps, free decays or closed-loop trajectories. The
+// cutoff comes from the spectrum of z against its white noise floor (where the
+// response sinks into the noise), the simulation's drive is filtered only above
+// the band the excitation and the response occupy, and the output-error fit
+// window is sized by the slowest substantial component of the response (or the
+// nominal frequency of a stepped sine).
 #pragma once
 #include <algorithm>
 #include <cmath>
@@ -244,8 +252,8 @@ inline double record_sample_rate(const Record& r) {
 
 /// Cutoffs for one record from its spectra: the derivative cutoff above the band where z stands above
 /// its noise (margin x band edge, at least 20 cycles per record length and fs/1000, at most fs/5; fs/50
-/// when nothing stands above the noise); the drive cutoff above the excitation's own band and z's as
-/// well (at most 0.4 fs): the simulation's input loses only sensor noise.
+/// when nothing stands above the noise); the drive cutoff above the excitation's own band (at most
+/// 0.4 fs): the simulation's input loses only sensor noise.
 struct Cutoffs {
   double derivative_hz = 0, drive_hz = 0;
   ResponseBand z_band, excitation_band;
@@ -261,8 +269,13 @@ inline Cutoffs record_cutoffs(const Record& r, double fs, const PreprocessOption
   // lies just above a decaying or weak tone)
   const double needed = std::max(o.cutoff_margin * c.z_band.edge_hz, o.bulk_factor * c.z_band.bulk_hz);
   c.derivative_hz = c.z_band.edge_hz > 0 ? std::clamp(needed, lo, hi) : fs / 50;
-  const double excited = o.cutoff_margin * std::max(c.z_band.edge_hz, c.excitation_band.edge_hz);
-  c.drive_hz = std::max(c.derivative_hz, std::min(excited, 0.4 * fs));
+  // noise on the drive is not noise on the simulated motion: near stick it moves breakaway, and a fit
+  // then biases friction; so the drive keeps its own band only. An excitation whose band cannot be told
+  // from its noise (white noise, or nothing but sensor noise) is filtered like z: what lies above z's
+  // response band moved the mass less than z's noise.
+  c.drive_hz = c.excitation_band.edge_hz > 0
+                   ? std::min(std::max(o.cutoff_margin * c.excitation_band.edge_hz, lo), 0.4 * fs)
+                   : c.derivative_hz;
   return c;
 }
 
@@ -288,7 +301,7 @@ inline DataSetCutoffs choose_cutoffs(const std::vector<Record>& records, const P
   }
   if (o.cutoff_hz > 0) out.derivative_from.clear(), out.derivative_band_hz = 0;
   else out.options.cutoff_hz = derivative;
-  out.options.drive_cutoff_hz = std::max({o.drive_cutoff_hz, drive, out.options.cutoff_hz});
+  out.options.drive_cutoff_hz = std::max(o.drive_cutoff_hz, drive);
   out.drive_widened = o.drive_cutoff_hz > 0 && out.options.drive_cutoff_hz > o.drive_cutoff_hz;
   return out;
 }
@@ -309,7 +322,7 @@ struct PreparedRecord {
   double noise_v = 0.0;             // m/s, that noise after filtering and differentiation
   std::vector<double> z, v, a;      // filtered displacement, velocity, acceleration
   std::vector<double> excitation;   // excitation filtered like z (base acceleration or force), for the equation error
-  std::vector<double> drive;        // excitation filtered only above its band and z's: drives the simulation
+  std::vector<double> drive;        // excitation filtered only above its own band: drives the simulation
   std::size_t edge = 0;             // samples at each end spoiled by the filter, skipped by equation error
   double z_rms = 0.0;               // m, rms of z about its mean (NRMSE denominator)
   double v_rms = 0.0;
@@ -374,7 +387,6 @@ inline PreparedRecord preprocess(const Record& r, const PreprocessOptions& o = {
   p.fit_window_s = std::max(o.fit_window_min_s, o.fit_window_cycles / slow_hz);
   p.cutoff_hz = o.cutoff_hz > 0 ? std::min(o.cutoff_hz, 0.45 * p.fs) : c.derivative_hz;
   p.drive_cutoff_hz = o.drive_cutoff_hz > 0 ? std::min(o.drive_cutoff_hz, 0.45 * p.fs) : c.drive_hz;
-  p.drive_cutoff_hz = std::max(p.drive_cutoff_hz, p.cutoff_hz);
   p.noise_z = noise_floor(r.z);
   p.z = zero_phase_lowpass(r.z, p.cutoff_hz, p.fs);
   p.excitation = zero_phase_lowpass(r.excitation, p.cutoff_hz, p.fs);

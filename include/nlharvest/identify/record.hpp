@@ -3,7 +3,9 @@
 // [m/s^2] or `y` [m] (base-driven; a_base preferred when both) or `force` [N]
 // (force-driven). Optional `z_ref` [m] (closed-loop drives). Extra columns are
 // ignored. '# key: value' metadata: sample_rate_hz, mass_kg,
-// nominal_frequency_hz, nominal_amplitude_m.
+// nominal_frequency_hz, nominal_amplitude_m (stepped sines; nothing requires
+// them), controller_kp, controller_kv, controller_gain (closed-loop drives;
+// without them the controller is fitted to the force, see make_dataset).
 #pragma once
 #include <algorithm>
 #include <cmath>
