@@ -276,11 +276,13 @@ inline int identify_main(const IdentifyArgs& a) {
       }
   }
   o.output_error.threads = a.threads;
+  o.progress = [](const std::string& line) { std::cerr << line << "\n"; };
   const Identification<IdModel> id = identify<IdModel>(d, o);
 
   nlohmann::json steps = nlohmann::json::array();
   for (const Step& s : id.steps)
-    steps.push_back({{"round", s.step}, {"action", s.action}, {"candidate", s.law},
+    steps.push_back({{"round", s.step}, {"action", s.action}, {"candidate", s.law}, {"replaced", s.replaced},
+                     {"full_fits", s.starts},
                      {"screen_reduction_percent", num(s.screen_reduction_percent)},
                      {"equation_error_reduction_percent", num(s.equation_error_reduction_percent)},
                      {"residual_correlation", num(s.residual_correlation)}, {"refit", s.refit},
@@ -288,6 +290,9 @@ inline int identify_main(const IdentifyArgs& a) {
                      {"holdout_score", num(s.holdout_score)}, {"delta_bic", num(s.delta_bic)},
                      {"accepted", s.accepted}, {"decision", s.decision},
                      {"parameters", values_json(s.parameters)}, {"standard_errors", se_json(s.parameters)}});
+  nlohmann::json starts = nlohmann::json::array();
+  for (const StartTrial& t : id.starts)
+    starts.push_back({{"name", t.name}, {"short_fit_nrmse_percent", num(t.short_fit_nrmse_percent)}, {"chosen", t.chosen}});
   nlohmann::json rep = {
       {"schema", report_schema},
       {"version", report_version},
@@ -297,6 +302,9 @@ inline int identify_main(const IdentifyArgs& a) {
       {"notes", id.notes},
       {"model", {{"start_laws", o.start_laws}, {"laws_before", id.before.model.active_law_names()},
                  {"laws_after", id.after.model.active_law_names()}}},
+      {"start_fit_failed", id.start_fit_failed},
+      {"start_fit_failure", id.start_fit_failed ? nlohmann::json(id.start_fit_failure) : nlohmann::json(nullptr)},
+      {"starts", starts},
       {"effects_added", id.effects_added},
       {"terms_dropped", id.terms_dropped},
       {"error_before", errors_json(id.before.errors)},

@@ -9,7 +9,11 @@
 #include <Eigen/Dense>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <complex>
+#include <functional>
+#include <string>
 #include <vector>
 
 #include "dataset.hpp"
@@ -225,6 +229,135 @@ EquationErrorFit fit_equation_error(Model& model, const DataSet& d, const Equati
   }
   model = best_model;
   return best;
+}
+
+/// A linear model M z'' + c z' + k z = drive, fitted without differentiating z.
+struct LinearStart {
+  double M = 0, c = 0, k = 0;      // kg, N s/m, N/m
+  bool ok = false;
+  std::string failure;             // why there is no linear start (ok == false)
+};
+
+/// Linear start by an ARX fit z_n = -a1 z_(n-1) - a2 z_(n-2) + b1 u_(n-1) + b2 u_(n-2) on the
+/// filtered z and drive force u of the segments (decimated to about four samples per cutoff
+/// period), mapped to continuous time: the discrete poles give the natural frequency and
+/// damping, the static gain (b1 + b2) / (1 + a1 + a2) gives 1 / k. Unlike the equation error it
+/// needs no derivatives of z, which a filter biases at stick-slip transitions.
+inline LinearStart linear_arx_fit(const DataSet& d, const std::vector<Segment>& segments) {
+  LinearStart out;
+  auto fail = [&](const char* why) { out.failure = why; return out; };
+  std::vector<std::array<double, 5>> rows;   // z_n, z_(n-1), z_(n-2), u_(n-1), u_(n-2)
+  double T = 0;
+  for (const Segment& s : segments) {
+    const PreparedRecord& p = d.prepared[s.record];
+    const std::size_t stride = std::max<std::size_t>(1, std::size_t(p.fs / (4.0 * p.cutoff_hz)));
+    if (T == 0) T = double(stride) * p.dt;
+    if (std::abs(double(stride) * p.dt - T) > 1e-6 * T) continue;   // one sampling interval for all rows
+    const std::size_t lo = std::max(s.begin, p.edge) + 2 * stride, hi = std::min(s.end, p.z.size() - p.edge);
+    for (std::size_t i = lo; i < hi; i += stride)
+      rows.push_back({p.z[i], p.z[i - stride], p.z[i - 2 * stride], drive_force(d, s.record, i - stride),
+                      drive_force(d, s.record, i - 2 * stride)});
+  }
+  if (rows.size() < 16) return fail("too few samples for an ARX fit");
+  Eigen::MatrixXd A(Eigen::Index(rows.size()), 4);
+  Eigen::VectorXd b(Eigen::Index(rows.size()));
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    const auto& r = rows[i];
+    A.row(Eigen::Index(i)) << -r[1], -r[2], r[3], r[4];
+    b[Eigen::Index(i)] = r[0];
+  }
+  // columns of z and force differ by orders of magnitude: solve in unit-norm columns
+  const Eigen::VectorXd norm = A.colwise().norm().transpose().cwiseMax(1e-300);
+  const Eigen::VectorXd x = (A * norm.cwiseInverse().asDiagonal()).colPivHouseholderQr().solve(b).cwiseQuotient(norm);
+  const double a1 = x[0], a2 = x[1], gain = x[2] + x[3], dc = 1 + a1 + a2;
+  const std::complex<double> root = std::sqrt(std::complex<double>(a1 * a1 - 4 * a2));
+  const std::complex<double> p1 = 0.5 * (-a1 + root), p2 = 0.5 * (-a1 - root);
+  if (!(std::abs(p1) < 1 && std::abs(p2) < 1) || (p1.imag() == 0 && (p1.real() <= 0 || p2.real() <= 0)))
+    return fail("the ARX poles do not map to a stable oscillator");
+  const std::complex<double> s1 = std::log(p1) / T, s2 = std::log(p2) / T;
+  const double wn2 = std::real(s1 * s2), two_zeta_wn = -std::real(s1 + s2);
+  if (!(gain != 0 && dc / gain > 0 && wn2 > 0))
+    return fail("the ARX fit has no positive stiffness");
+  out.k = dc / gain;
+  out.M = out.k / wn2;
+  out.c = std::max(0.0, two_zeta_wn * out.M);
+  out.ok = std::isfinite(out.M) && std::isfinite(out.k) && std::isfinite(out.c);
+  if (!out.ok) out.failure = "the ARX fit is not finite";
+  return out;
+}
+
+/// Linear start from the frequency response: on the second half of each segment (Hann
+/// window), the DFT of z and of the drive force u at the frequencies where u is strong (at
+/// least a tenth of its largest line, at most 20 per record: one line and its distortion for a
+/// stepped sine, many for a multisine), and (k - M w^2 + i c w) Z = U solved for M, c, k by
+/// least squares, each record's lines weighted equally. Friction appears as equivalent
+/// viscous damping, so this start reproduces each record's first harmonic even when the
+/// equation error, which leaves out stuck samples, is misled.
+inline LinearStart linear_frf_fit(const DataSet& d, const std::vector<Segment>& segments) {
+  LinearStart out;
+  std::vector<std::array<double, 7>> rows;   // Zr, Zi, Ur, Ui, w, motion |Z|, strongest |U| of the record
+  for (const Segment& s : segments) {
+    const PreparedRecord& p = d.prepared[s.record];
+    const std::size_t lo0 = std::max(p.edge, s.begin + (s.end - s.begin) / 2), hi = std::min(s.end, p.z.size() - p.edge);
+    if (hi < lo0 + 16) continue;
+    const std::size_t stride = std::max<std::size_t>(1, (hi - lo0) / 2048), n = (hi - lo0) / stride;
+    const double T = double(n) * double(stride) * p.dt;
+    std::vector<double> z(n), u(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      const double w = 0.5 * (1 - std::cos(2 * pi * double(i) / double(n)));
+      z[i] = w * p.z[lo0 + i * stride];
+      u[i] = w * drive_force(d, s.record, lo0 + i * stride);
+    }
+    std::vector<std::complex<double>> twiddle(n);
+    for (std::size_t i = 0; i < n; ++i) twiddle[i] = std::polar(1.0, -2 * pi * double(i) / double(n));
+    auto dft = [&](const std::vector<double>& x, std::size_t k) {
+      std::complex<double> acc = 0;
+      for (std::size_t i = 0; i < n; ++i) acc += x[i] * twiddle[(k * i) % n];
+      return acc;
+    };
+    std::vector<std::pair<double, std::size_t>> lines;   // |U_k|, k (below the filter cutoff)
+    for (std::size_t k = 2; k < n / 2 && double(k) / T < p.cutoff_hz; ++k) lines.emplace_back(std::abs(dft(u, k)), k);
+    if (lines.empty()) continue;
+    std::sort(lines.begin(), lines.end(), std::greater<>());
+    const double strongest = lines.front().first;
+    const double motion = std::abs(dft(z, lines.front().second));
+    for (std::size_t j = 0; j < std::min<std::size_t>(20, lines.size()) && lines[j].first >= 0.1 * strongest; ++j) {
+      const std::size_t k = lines[j].second;
+      const std::complex<double> Z = dft(z, k), U = dft(u, k);
+      rows.push_back({Z.real(), Z.imag(), U.real(), U.imag(), 2 * pi * double(k) / T, motion, strongest});
+    }
+  }
+  // Each record's force equations are divided by its strongest force line and multiplied by its
+  // share of the motion: a record where the mass hardly moves (held by friction, z mostly noise)
+  // would otherwise demand an infinite stiffness, and it carries little of the output variance.
+  double most_motion = 0;
+  for (const auto& r : rows) most_motion = std::max(most_motion, r[5]);
+  if (rows.size() < 2) {
+    out.failure = "too few excited frequencies for a frequency-response fit";
+    return out;
+  }
+  // unknowns x = (k, M, c): real part k Zr - M w^2 Zr - c w Zi = Ur, imaginary k Zi - M w^2 Zi + c w Zr = Ui
+  Eigen::MatrixXd A(Eigen::Index(2 * rows.size()), 3);
+  Eigen::VectorXd b(Eigen::Index(2 * rows.size()));
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    const auto& r = rows[i];
+    const double w = r[4], g = r[5] / (std::max(most_motion, 1e-300) * r[6]);
+    A.row(Eigen::Index(2 * i)) << g * r[0], -g * w * w * r[0], -g * w * r[1];
+    A.row(Eigen::Index(2 * i + 1)) << g * r[1], -g * w * w * r[1], g * w * r[0];
+    b[Eigen::Index(2 * i)] = g * r[2];
+    b[Eigen::Index(2 * i + 1)] = g * r[3];
+  }
+  const Eigen::VectorXd norm = A.colwise().norm().transpose().cwiseMax(1e-300);
+  const Eigen::VectorXd x = (A * norm.cwiseInverse().asDiagonal()).colPivHouseholderQr().solve(b).cwiseQuotient(norm);
+  if (!(x[1] > 0) || !(x[0] > 0) || !x.allFinite()) {
+    out.failure = "the frequency response does not give a positive mass and stiffness";
+    return out;
+  }
+  out.k = x[0];
+  out.M = x[1];
+  out.c = std::max(0.0, x[2]);
+  out.ok = true;
+  return out;
 }
 
 /// rms(drive) / rms(d residual / d parameter): the size of a parameter that would

@@ -1,23 +1,29 @@
-// Closing the loop: fit the starting model, drop starting terms the data shows
-// absent, then repeatedly add the candidate effect that best explains the
-// residual, refit everything by output error, and keep it only if it is
-// significant. The rule (also written into the report):
-//   a candidate is kept when its held-out error (NRMSE; closed loop: the rms of
-//   the position and simulated-force NRMSE) falls by more than
-//   `min_holdout_improvement` (default 10%) AND the training BIC falls,
-//   BIC = n_eff ln(cost) + k ln(n_eff), n_eff = residuals / (autocorrelation inflation).
-// Starting terms are tested for absence at the end, on the final model.
-// Every candidate is screened by a short output-error fit (a few Levenberg-
-// Marquardt iterations with Broyden updates, on a shorter and sparser window,
-// from the best of its equation-error starts; shape parameters from a
-// data-scaled grid); the best `refit_per_step` by that screen are refitted in
-// full. The equation error alone is misled by the filter at velocity reversals
-// and does not see effects that act while the mass is stuck (Stribeck).
+// Closing the loop: fit the starting model from several starts (and say so when
+// none explains the data), then in rounds fit every candidate effect in full by
+// output error and keep the significant one, dropping terms that have become
+// insignificant, until nothing more is significant. The rule (also written into
+// the report, see IdentificationLoop::rule):
+//   a trial (a candidate added, or - for a law that generalises active terms -
+//   put in their place) is significant when its held-out error falls by more
+//   than `min_holdout_improvement` AND the training BIC falls,
+//   BIC = n_eff ln(cost) + k ln(n_eff), n_eff = residuals / (autocorrelation inflation);
+//   of the significant trials of a round the one with the lowest BIC is kept.
+// Every candidate is fitted in full from its best starts; short output-error
+// fits only rank the starts (they once vetoed a softening spring a full fit
+// accepts). The equation error alone is misled by the filter at velocity
+// reversals and does not see effects that act while the mass is stuck
+// (Stribeck), so it only proposes starts.
 #pragma once
 #include <algorithm>
+#include <array>
+#include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <functional>
 #include <map>
+#include <mutex>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -32,24 +38,23 @@ struct IdentifyOptions {
   std::vector<std::string> start_laws = default_start_laws();
   std::vector<std::string> candidates;      // empty: every law of the model not in the start
   double min_holdout_improvement = 0.10;    // relative decrease of the held-out error
-  double drop_sigmas = 2.0;                 // a start law whose amplitudes are all within this many se of 0 is dropped
-  int refit_per_step = 2;                   // full refits per round, of the best-screened candidates
-  double runner_up_fraction = 0.7;
-  int max_effects = 4;
-  // short output-error cost reduction for a candidate to be refitted in full: the
-  // acceptance needs 10% off the held-out NRMSE (19% off its square), so a
-  // candidate whose short fit takes less than 5% off the training cost is not worth a full fit
-  double min_screen_reduction = 0.05;
+  double drop_sigmas = 2.0;                 // a law whose amplitudes are all within this many se of 0 is dropped
+  int max_effects = 4;                      // rounds of adding effects
+  int starts_per_candidate = 2;             // full fits per candidate with a shape parameter (others: 1 + 1 replace)
   double unexplained_ratio = 3.0;           // final residual / noise floor above this: unexplained
+  // The start fit failed when its training NRMSE exceeds this (percent): 70.7% = the
+  // model explains less than half of the output variance.
+  double start_failure_nrmse = 100 * std::sqrt(0.5);
+  int start_iterations = 8;                 // short output-error fit refining each start
   double fit_window_cycles = 25;            // output-error fit uses at most this many excitation cycles ...
   double fit_window_min_s = 4;               // ... but at least this long, of each training segment
   OutputErrorOptions output_error;
-  // Screening: every candidate gets a short output-error fit on a shorter,
-  // sparser window of the training records at a looser tolerance.
+  // Short fits (ranking starts) use a shorter, sparser window at a looser tolerance.
   double screen_window_fraction = 0.5;       // of the fit window (at least 2 s)
   std::size_t screen_samples = 600;          // per record
   int screen_iterations = 4;
   double screen_rtol = 1e-5;
+  std::function<void(const std::string&)> progress;   // progress lines during the fits (empty: silent)
 };
 
 struct ParameterEstimate {
@@ -72,15 +77,21 @@ struct FittedModel {
     if (std::isfinite(errors.sim_force_holdout)) return std::hypot(errors.holdout, errors.sim_force_holdout);
     return errors.holdout;
   }
+  double score_train() const {     // the training counterpart (start-failure test)
+    if (std::isfinite(errors.sim_force_train)) return std::max(errors.train, errors.sim_force_train);
+    return errors.train;
+  }
 };
 
 struct Step {
-  int step = 0;                  // loop round (0: dropping starting terms)
-  std::string action;            // "add" or "drop"
+  int step = 0;                  // loop round
+  std::string action;            // "add", "replace" or "drop"
   std::string law;
+  std::vector<std::string> replaced;   // action "replace": the active laws switched off
   double screen_reduction_percent = std::numeric_limits<double>::quiet_NaN();   // short output-error cost reduction
   double equation_error_reduction_percent = std::numeric_limits<double>::quiet_NaN();
   double residual_correlation = std::numeric_limits<double>::quiet_NaN();       // force residual vs candidate force
+  int starts = 0;                // full output-error fits behind this trial
   bool refit = false;
   ModelErrors errors;
   double holdout_score = std::numeric_limits<double>::quiet_NaN();
@@ -90,11 +101,21 @@ struct Step {
   std::map<std::string, ParameterEstimate> parameters;
 };
 
+/// One start of the starting model, refined by a short output-error fit.
+struct StartTrial {
+  std::string name;
+  double short_fit_nrmse_percent = std::numeric_limits<double>::quiet_NaN();   // rms over records, fit window
+  bool chosen = false;
+};
+
 template <class Model>
 struct Identification {
   FittedModel<Model> before, after;
   std::vector<std::string> effects_added, terms_dropped;
   std::vector<Step> steps;
+  std::vector<StartTrial> starts;
+  bool start_fit_failed = false;     // no start explains half the output variance: effects not diagnosed
+  std::string start_fit_failure;     // why (empty when the start fit succeeded)
   Diagnosis diagnosis_before, diagnosis_after;
   bool unexplained_residual = false;
   std::string rule;
@@ -120,75 +141,205 @@ inline double correlation(const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
   const double n = a.norm() * b.norm();
   return n > 0 ? a.dot(b) / n : 0.0;
 }
+/// 'v' if parameter j is a linear damping coefficient (its law's force is p v), 'z' if a
+/// linear stiffness (p z), 0 otherwise: how a linear start maps onto the start laws.
+template <class Model>
+char linear_term(const Model& model, std::size_t j) {
+  const auto info = model.parameters();
+  if (info[j].law < 0 || info[j].shape) return 0;
+  Model m = model;
+  auto p = m.values();
+  for (std::size_t i = 0; i < info.size(); ++i)
+    if (info[i].law == info[j].law && !info[i].shape) p[i] = 0.0;
+  p[j] = 1.0;
+  m.set_values(p);
+  const std::size_t law = std::size_t(info[j].law);
+  m.set_active(law, true);
+  bool is_v = true, is_z = true;
+  for (const auto& zv : {std::array<double, 2>{0.3, 0.7}, std::array<double, 2>{-1.1, 0.2}, std::array<double, 2>{0.5, -2.0}}) {
+    const double f = m.law_force(law, zv[0], zv[1]);
+    is_v = is_v && std::abs(f - zv[1]) <= 1e-12;
+    is_z = is_z && std::abs(f - zv[0]) <= 1e-12;
+  }
+  return is_v ? 'v' : is_z ? 'z' : 0;
+}
+inline std::string num_text(double x) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.3g", x);
+  return b;
+}
+inline std::string percent(double fraction) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%+.1f%%", 100 * fraction);
+  return b;
+}
 }  // namespace detail
 
-/// Fits and closes the loop on a prepared data set. Model is an IdentifiedModel<Laws...>.
-template <class Model = DefaultModel<>>
-Identification<Model> identify(const DataSet& d, const IdentifyOptions& o = {}) {
-  const auto clock0 = std::chrono::steady_clock::now();
-  Identification<Model> out;
-  out.notes = d.notes;
-  if (d.train.empty()) throw InvalidParameter("no training data");
-  const auto names = Model::law_names();
-  std::vector<std::size_t> start, candidates;
-  for (const std::string& n : o.start_laws) {
-    const int i = Model::law_index(n);
-    if (i < 0) throw InvalidParameter("model: unknown law '" + n + "'");
-    start.push_back(std::size_t(i));
+/// The identification loop on one data set; identify() below runs it.
+template <class Model>
+class IdentificationLoop {
+ public:
+  IdentificationLoop(const DataSet& d, const IdentifyOptions& o) : d_(d), o_(o), clock0_(std::chrono::steady_clock::now()) {
+    out_.notes = d.notes;
+    if (d.train.empty()) throw InvalidParameter("no training data");
+    resolve_laws();
+    make_windows();
+    ee_ = equation_error_data(d, d.train);
+    if (ee_.samples.size() < 16) throw InvalidParameter("too few moving samples to identify from (the mass hardly moves)");
   }
-  if (o.candidates.empty()) {
-    for (std::size_t i = 0; i < names.size(); ++i)
-      if (std::find(start.begin(), start.end(), i) == start.end()) candidates.push_back(i);
-  } else {
-    for (const std::string& n : o.candidates) {
+
+  Identification<Model> run() {
+    out_.rule = rule();
+    FittedModel<Model> current = fit_start();
+    out_.before = current;
+    out_.diagnosis_before = diagnose(current.model, d_, current.evaluation);
+    if (!out_.start_fit_failed) {
+      int round = 1;
+      bool added = false;
+      for (; round <= o_.max_effects && run_round(round, current); ++round) {
+        added = true;
+        drop_insignificant(round, current);
+      }
+      // no effect added: test the start terms now (done after every accepted round otherwise)
+      if (!added) drop_insignificant(round, current);
+    }
+    out_.after = current;
+    out_.diagnosis_after = diagnose(current.model, d_, current.evaluation);
+    out_.unexplained_residual = out_.diagnosis_after.residual_to_noise > o_.unexplained_ratio;
+    const auto names = Model::law_names();
+    for (std::size_t i = 0; i < Model::law_count; ++i) {
+      const bool in_start = std::find(start_.begin(), start_.end(), i) != start_.end();
+      if (current.model.active(i) && !in_start) out_.effects_added.push_back(names[i]);
+      if (!current.model.active(i) && in_start) out_.terms_dropped.push_back(names[i]);
+    }
+    out_.seconds = elapsed();
+    out_.simulations = simulations_;
+    return std::move(out_);
+  }
+
+ private:
+  struct Trial {
+    Step step;
+    FittedModel<Model> fit;
+    std::vector<std::size_t> pinned;
+    bool fitted = false;
+  };
+  // A start for a candidate: the model and what distinguishes it from the others
+  // (its family - current output-error values or the whole equation-error model - and shape value).
+  struct CandidateStart {
+    Model model;
+    int family = 0;
+    double shape = 0;
+    double cost = 0;
+  };
+
+  const DataSet& d_;
+  const IdentifyOptions& o_;
+  Identification<Model> out_;
+  std::vector<std::size_t> start_, candidates_;
+  std::vector<Segment> fit_segments_, screen_segments_;
+  EquationErrorData ee_;
+  std::vector<std::size_t> pinned_;   // parameters held at their value (collinear with others)
+  std::atomic<long> simulations_{0};
+  std::chrono::steady_clock::time_point clock0_;
+  std::mutex progress_mutex_;
+
+  double elapsed() const { return std::chrono::duration<double>(std::chrono::steady_clock::now() - clock0_).count(); }
+  void say(const std::string& line) {
+    if (!o_.progress) return;
+    char t[32];
+    std::snprintf(t, sizeof t, "[%6.1f s] ", elapsed());
+    std::lock_guard<std::mutex> lock(progress_mutex_);
+    o_.progress(t + line);
+  }
+  std::string law_name(std::size_t i) const { return Model::law_names()[i]; }
+
+  void resolve_laws() {
+    const auto names = Model::law_names();
+    for (const std::string& n : o_.start_laws) {
       const int i = Model::law_index(n);
-      if (i < 0) throw InvalidParameter("candidates: unknown law '" + n + "'");
-      candidates.push_back(std::size_t(i));
+      if (i < 0) throw InvalidParameter("model: unknown law '" + n + "'");
+      start_.push_back(std::size_t(i));
+    }
+    if (o_.candidates.empty()) {
+      for (std::size_t i = 0; i < names.size(); ++i)
+        if (std::find(start_.begin(), start_.end(), i) == start_.end()) candidates_.push_back(i);
+    } else {
+      for (const std::string& n : o_.candidates) {
+        const int i = Model::law_index(n);
+        if (i < 0) throw InvalidParameter("candidates: unknown law '" + n + "'");
+        candidates_.push_back(std::size_t(i));
+      }
     }
   }
 
-  // output-error fit window: enough cycles, not the whole of a long record
-  std::vector<Segment> fit_segments;
-  for (const Segment& s : d.train) {
-    const PreparedRecord& p = d.prepared[s.record];
-    const double window = std::max(o.fit_window_min_s, o.fit_window_cycles / std::max(p.f0, 1e-9));
-    Segment f = s;
-    const std::size_t len = std::size_t(window * p.fs);
-    if (f.end - f.begin > len) f.end = f.begin + len;
-    fit_segments.push_back(f);
+  void make_windows() {
+    // output-error fit window: enough cycles, not the whole of a long record
+    std::vector<Segment> fit_segments;
+    for (const Segment& s : d_.train) {
+      const PreparedRecord& p = d_.prepared[s.record];
+      const double window = std::max(o_.fit_window_min_s, o_.fit_window_cycles / std::max(p.f0, 1e-9));
+      Segment f = s;
+      const std::size_t len = std::size_t(window * p.fs);
+      if (f.end - f.begin > len) f.end = f.begin + len;
+      fit_segments.push_back(f);
+    }
+    {
+      double full = 0, used = 0;
+      for (std::size_t k = 0; k < d_.train.size(); ++k)
+        full += double(d_.train[k].end - d_.train[k].begin), used += double(fit_segments[k].end - fit_segments[k].begin);
+      if (used < full)
+        out_.notes.push_back("output-error fits use the first " + std::to_string(int(std::round(100 * used / full))) +
+                             "% of the training samples (at most " + std::to_string(int(o_.fit_window_cycles)) +
+                             " excitation cycles, at least " + std::to_string(int(o_.fit_window_min_s)) +
+                             " s per record), decimated to at most " + std::to_string(o_.output_error.max_fit_samples) +
+                             " samples per record; errors are computed on every sample");
+    }
+    fit_segments_ = fit_segments;
+    screen_segments_ = shortened(fit_segments_, o_.screen_window_fraction, 2.0);
   }
-  {
-    double full = 0, used = 0;
-    for (std::size_t k = 0; k < d.train.size(); ++k)
-      full += double(d.train[k].end - d.train[k].begin), used += double(fit_segments[k].end - fit_segments[k].begin);
-    if (used < full)
-      out.notes.push_back("output-error fits use the first " + std::to_string(int(std::round(100 * used / full))) +
-                          "% of the training samples (at most " + std::to_string(int(o.fit_window_cycles)) +
-                          " excitation cycles, at least " + std::to_string(int(o.fit_window_min_s)) +
-                          " s per record), decimated to at most " + std::to_string(o.output_error.max_fit_samples) +
-                          " samples per record; errors are computed on every sample");
+  /// The first `fraction` of each segment, at least `min_s` seconds.
+  std::vector<Segment> shortened(const std::vector<Segment>& segments, double fraction, double min_s) const {
+    std::vector<Segment> out;
+    for (const Segment& f : segments) {
+      Segment s = f;
+      const std::size_t len = std::max(std::size_t(min_s * d_.prepared[f.record].fs), std::size_t(fraction * double(f.end - f.begin)));
+      if (s.end - s.begin > len) s.end = s.begin + len;
+      out.push_back(s);
+    }
+    return out;
   }
-  std::vector<Segment> screen_segments;
-  for (const Segment& f : fit_segments) {
-    const PreparedRecord& p = d.prepared[f.record];
-    Segment s = f;
-    const std::size_t len = std::max(std::size_t(2.0 * p.fs), std::size_t(o.screen_window_fraction * double(f.end - f.begin)));
-    if (s.end - s.begin > len) s.end = s.begin + len;
-    screen_segments.push_back(s);
+  OutputErrorOptions short_options(int iterations, unsigned threads) const {
+    OutputErrorOptions s = o_.output_error;
+    s.max_fit_samples = o_.screen_samples;
+    s.lm.max_iterations = iterations;
+    s.lm.broyden_every = iterations;
+    s.rtol = std::max(o_.screen_rtol, o_.output_error.rtol);
+    s.standard_errors = false;
+    s.threads = threads;
+    return s;
   }
-  OutputErrorOptions screen_options = o.output_error;
-  screen_options.max_fit_samples = o.screen_samples;
-  screen_options.lm.max_iterations = o.screen_iterations;
-  screen_options.lm.broyden_every = o.screen_iterations;
-  screen_options.rtol = std::max(o.screen_rtol, o.output_error.rtol);
-  screen_options.standard_errors = false;
-  const EquationErrorData ee = equation_error_data(d, d.train);
-  if (ee.samples.size() < 16) throw InvalidParameter("too few moving samples to identify from (the mass hardly moves)");
+  /// Short output-error fit in place; returns its cost (+inf when the model cannot be simulated).
+  double short_fit(Model& m, const std::vector<Segment>& segments, const std::vector<std::size_t>& pin,
+                   const OutputErrorOptions& so) {
+    try {
+      const OutputErrorFit f = fit_output_error(m, d_, segments, parameter_scales(m, ee_), pin, so);
+      simulations_ += f.simulations;
+      return f.cost;
+    } catch (const IntegrationError&) {
+      return std::numeric_limits<double>::infinity();
+    }
+  }
 
-  auto refit = [&](Model m, const std::vector<std::size_t>& pinned, FittedModel<Model>& fm) {
-    const auto scale = parameter_scales(m, ee);
-    const OutputErrorFit fit = fit_output_error(m, d, fit_segments, scale, pinned, o.output_error);
-    out.simulations += fit.simulations + long(d.size());
+  /// Full output-error fit on the fit window and evaluation on every sample. Without standard
+  /// errors (a trial that may be rejected), add_standard_errors completes it when it is kept.
+  FittedModel<Model> refit(Model m, const std::vector<std::size_t>& pin, unsigned threads, bool standard_errors = true) {
+    OutputErrorOptions oe = o_.output_error;
+    oe.threads = threads;
+    oe.standard_errors = standard_errors;
+    const OutputErrorFit fit = fit_output_error(m, d_, fit_segments_, parameter_scales(m, ee_), pin, oe);
+    simulations_ += fit.simulations + long(d_.size());
+    FittedModel<Model> fm;
     fm.model = m;
     fm.standard_error = fit.standard_error;
     fm.parameters = detail::estimates(m, fit.standard_error);
@@ -196,18 +347,47 @@ Identification<Model> identify(const DataSet& d, const IdentifyOptions& o = {}) 
     fm.residuals = fit.residuals;
     fm.inflation = fit.autocorrelation_inflation;
     fm.free_count = int(fit.free.size());
-    fm.evaluation = evaluate(m, d, o.output_error.threads, 1e-7, o.output_error.method);
+    fm.evaluation = evaluate(m, d_, threads, 1e-7, o_.output_error.method);
     fm.errors = fm.evaluation.errors;
-  };
-  auto bic_delta = [](const FittedModel<Model>& a, const FittedModel<Model>& b) {
+    return fm;
+  }
+  void add_standard_errors(FittedModel<Model>& fm, const std::vector<std::size_t>& pin) {
+    OutputErrorOptions oe = o_.output_error;
+    const OutputErrorFit f = output_error_standard_errors(fm.model, d_, fit_segments_, parameter_scales(fm.model, ee_), pin, oe);
+    simulations_ += f.simulations;
+    fm.standard_error = f.standard_error;
+    fm.parameters = detail::estimates(fm.model, f.standard_error);
+    fm.inflation = f.autocorrelation_inflation;
+  }
+  static double bic_delta(const FittedModel<Model>& a, const FittedModel<Model>& b) {
     const double n = double(a.residuals) / std::max(1.0, a.inflation);
     return n * std::log(b.train_cost / a.train_cost) + double(b.free_count - a.free_count) * std::log(n);
-  };
+  }
+  static std::vector<std::size_t> shape_params(const Model& m, std::size_t law) {
+    std::vector<std::size_t> s;
+    const auto info = m.parameters();
+    for (std::size_t j = 0; j < info.size(); ++j)
+      if (info[j].law == int(law) && info[j].shape) s.push_back(j);
+    return s;
+  }
+  /// Every amplitude of the law within drop_sigmas standard errors of zero (or at zero).
+  bool amplitudes_insignificant(const FittedModel<Model>& fm, std::size_t law) const {
+    const auto info = fm.model.parameters();
+    const auto p = fm.model.values();
+    bool any = false;
+    for (std::size_t j = 0; j < info.size(); ++j) {
+      if (info[j].law != int(law) || info[j].shape) continue;
+      if (std::find(pinned_.begin(), pinned_.end(), j) != pinned_.end()) continue;
+      any = true;
+      const double se = fm.standard_error[j];
+      if (!(std::abs(p[j]) <= o_.drop_sigmas * (std::isfinite(se) ? se : 0.0)) && p[j] != 0.0) return false;
+    }
+    return any;
+  }
   // collinear parameters of a newly added law are pinned (the existing term already carries them)
-  auto collinear = [&](const Model& m, std::size_t law) {
+  std::vector<std::size_t> collinear(const Model& m, std::size_t law) const {
     std::vector<std::size_t> pinned;
-    Model probe = m;
-    EquationErrorProblem<Model> prob{probe, &ee, free_parameters(probe), probe.parameters()};
+    EquationErrorProblem<Model> prob{m, &ee_, free_parameters(m), m.parameters()};
     Eigen::MatrixXd J;
     Eigen::VectorXd r;
     const Eigen::VectorXd q = prob.start();
@@ -217,8 +397,7 @@ Identification<Model> identify(const DataSet& d, const IdentifyOptions& o = {}) 
       const auto& pa = prob.info[prob.free[a]];
       if (pa.law != int(law) || pa.shape) continue;
       for (std::size_t b = 0; b < prob.free.size(); ++b) {
-        const auto& pb = prob.info[prob.free[b]];
-        if (pb.law == int(law)) continue;
+        if (prob.info[prob.free[b]].law == int(law)) continue;
         const double na = J.col(Eigen::Index(a)).norm(), nb = J.col(Eigen::Index(b)).norm();
         if (na > 0 && nb > 0 && std::abs(J.col(Eigen::Index(a)).dot(J.col(Eigen::Index(b)))) / (na * nb) > 0.995) {
           pinned.push_back(prob.free[a]);
@@ -227,286 +406,402 @@ Identification<Model> identify(const DataSet& d, const IdentifyOptions& o = {}) 
       }
     }
     return pinned;
-  };
-  auto shape_params = [&](const Model& m, std::size_t law) {
-    std::vector<std::size_t> s;
-    const auto info = m.parameters();
-    for (std::size_t j = 0; j < info.size(); ++j)
-      if (info[j].law == int(law) && info[j].shape) s.push_back(j);
-    return s;
-  };
-  std::vector<std::size_t> pinned;   // parameters held at their value (collinear with others)
+  }
 
   // ---- the starting model ----
-  Model m0;
-  m0.m = d.m;
-  m0.M = d.m;
-  for (std::size_t i : start) m0.set_active(i, true);
-  {
-    std::vector<std::size_t> ms;
-    for (std::size_t i : start) for (std::size_t j : shape_params(m0, i)) ms.push_back(j);
-    fit_equation_error(m0, d, ee, pinned, ms);
+  Model start_structure() const {
+    Model m;
+    m.m = d_.m;
+    m.M = d_.m;
+    for (std::size_t i : start_) m.set_active(i, true);
+    return m;
   }
-  refit(m0, pinned, out.before);
-  FittedModel<Model> current = out.before;
-
-  out.diagnosis_before = diagnose(current.model, d, current.evaluation);
-
-  // ---- add effects while significant ----
-  for (int round = 1; round <= o.max_effects; ++round) {
-    // equation-error baseline of the current structure (same data, same criterion as the screen)
-    Model base = current.model;
-    const EquationErrorFit base_fit = fit_equation_error(base, d, ee, pinned);
-    const Eigen::VectorXd residual_now = force_residual(current.model, ee);
-    const double screen_base = output_error_cost(current.model, d, screen_segments, screen_options);
-    struct Screen {
-      std::size_t law;
-      double reduction, ee_reduction, correlation;
-      Model model;
-      std::vector<std::size_t> pinned;
-    };
-    std::vector<Screen> screened;
-    for (std::size_t c : candidates) {
-      if (current.model.active(c)) continue;
-      Model m = base;   // from the equation-error optimum of the current structure: the screen compares like with like
-      m.set_active(c, true);
-      std::vector<std::size_t> pin = pinned;
-      for (std::size_t j : collinear(m, c)) pin.push_back(j);
-      const auto shapes = shape_params(m, c);
-      Model ee_best = m;
-      const EquationErrorFit f = fit_equation_error(ee_best, d, ee, pin, shapes);
-      const double ee_reduction = base_fit.cost > 0 ? 1.0 - f.cost / base_fit.cost : 0.0;
-      const double corr = detail::correlation(residual_now, law_force_column(ee_best, c, ee));
-      // Output-error starts: the current output-error values with the candidate's
-      // equation-error parameters - at its equation-error optimum and, for a law
-      // with one shape parameter, at every point of a data-scaled grid of that
-      // shape (amplitudes by equation error at each). The equation error is
-      // biased by the filter where the candidate matters most (velocity
-      // reversals, displacement extremes), so the simulation picks the start.
-      std::vector<Model> starts;
-      auto with_candidate = [&](const Model& from_ee) {
-        Model s0 = current.model;
-        s0.set_active(c, true);
-        const auto info_m = s0.parameters();
-        auto p = s0.values();
-        const auto pe = from_ee.values();
-        for (std::size_t j = 0; j < info_m.size(); ++j)
-          if (info_m[j].law == int(c)) p[j] = pe[j];
-        s0.set_values(p);
-        return s0;
-      };
-      starts.push_back(with_candidate(ee_best));
-      // ... and the whole equation-error model: better when the current output-error
-      // fit sits in a poor local minimum the missing effect pushed it into
-      starts.push_back(ee_best);
-      if (shapes.size() == 1) {
-        const auto info_m = m.parameters();
-        for (double g : shape_grid(ee)) {
-          Model mg = m;
-          mg.set_value(info_m[shapes[0]].name, g);
-          std::vector<std::size_t> pin_g = pin;
-          pin_g.push_back(shapes[0]);
-          fit_equation_error(mg, d, ee, pin_g);
-          starts.push_back(with_candidate(mg));
-          starts.push_back(mg);
-        }
-      }
-      // A shape start whose amplitudes the equation error left at zero (an effect it
-      // cannot see) is scored after one output-error step in those amplitudes alone:
-      // otherwise every shape value scores the same and the grid picks nothing.
-      std::vector<std::size_t> amplitudes, others;
-      {
-        const auto info_m = m.parameters();
-        for (std::size_t j = 0; j < info_m.size(); ++j) {
-          const bool free_amp = info_m[j].law == int(c) && !info_m[j].shape &&
-                                std::find(pin.begin(), pin.end(), j) == pin.end();
-          (free_amp ? amplitudes : others).push_back(j);
-        }
-      }
-      OutputErrorOptions probe_options = screen_options;
-      probe_options.lm.max_iterations = 1;
-      probe_options.lm.broyden_every = 0;
-      const auto probe_scale = parameter_scales(m, ee);
-      for (Model& s0 : starts) {
-        if (shapes.size() != 1 || amplitudes.empty() || !s0.active(c)) continue;
-        const auto p = s0.values();
-        bool zero = true;
-        for (std::size_t j : amplitudes) zero = zero && p[j] == 0.0;
-        if (!zero || s0.M != current.model.M) continue;   // only the current-values variants
-        try {
-          const OutputErrorFit pf = fit_output_error(s0, d, screen_segments, probe_scale, others, probe_options);
-          out.simulations += pf.simulations;
-        } catch (const IntegrationError&) {
-        }
-      }
-      double best_cost = std::numeric_limits<double>::infinity();
-      Model start_model = starts.front();
-      for (const Model& s0 : starts) {
-        const double cost = output_error_cost(s0, d, screen_segments, screen_options);
-        out.simulations += long(screen_segments.size());
-        if (cost < best_cost) best_cost = cost, start_model = s0;
-      }
-      // a short output-error fit from the best start decides the ranking
-      Model sm = start_model;
-      double reduction = 0.0;
-      try {
-        const auto scale = parameter_scales(sm, ee);
-        const OutputErrorFit sf = fit_output_error(sm, d, screen_segments, scale, pin, screen_options);
-        out.simulations += sf.simulations;
-        reduction = screen_base > 0 ? 1.0 - sf.cost / screen_base : 0.0;
-      } catch (const IntegrationError&) {
-        sm = start_model;
-        reduction = std::isfinite(best_cost) && screen_base > 0 ? 1.0 - best_cost / screen_base : 0.0;
-      }
-      screened.push_back({c, reduction, ee_reduction, corr, sm, pin});
+  /// The starts: equation error; a linear ARX fit mapped to M and the start laws' linear
+  /// damping and stiffness; the metadata prior M = m (base-driven rig of known mass). The
+  /// start laws' other parameters come from the equation error with those held.
+  std::vector<std::pair<std::string, Model>> start_models() {
+    const Model s0 = start_structure();
+    std::vector<std::size_t> shapes;
+    for (std::size_t i : start_) for (std::size_t j : shape_params(s0, i)) shapes.push_back(j);
+    std::vector<std::pair<std::string, Model>> out;
+    Model ee = s0;
+    fit_equation_error(ee, d_, ee_, pinned_, shapes);
+    out.emplace_back("equation error", ee);
+    const LinearStart frf = linear_frf_fit(d_, d_.train);   // whole records: more steady-state cycles
+    if (frf.ok) {
+      std::vector<std::size_t> held;
+      out.emplace_back("linear frequency response", with_linear(s0, frf, held));
+    } else {
+      out_.notes.push_back("no frequency-response start: " + frf.failure);
     }
-    if (screened.empty()) break;
-    std::sort(screened.begin(), screened.end(), [](const Screen& a, const Screen& b) { return a.reduction > b.reduction; });
+    const LinearStart lin = linear_arx_fit(d_, fit_segments_);
+    if (lin.ok) {
+      std::vector<std::size_t> held;
+      Model m = with_linear(s0, lin, held);
+      fit_equation_error(m, d_, ee_, held, shapes);
+      out.emplace_back("linear ARX", m);
+    } else {
+      out_.notes.push_back("no linear ARX start: " + lin.failure);
+    }
+    if (d_.drive == Drive::base_acceleration && d_.mass_known) {
+      Model m = s0;
+      m.M = d_.m;
+      fit_equation_error(m, d_, ee_, {0}, shapes);
+      out.emplace_back("mass prior M = m", m);
+    }
+    return out;
+  }
+  /// The start structure with M and its first linear damping and stiffness terms from a
+  /// linear fit (other amplitudes zero); `held` gets their indices.
+  static Model with_linear(const Model& s0, const LinearStart& lin, std::vector<std::size_t>& held) {
+    Model m = s0;
+    m.M = lin.M;
+    held = {0};
+    bool have_c = false, have_k = false;
+    for (std::size_t j : free_parameters(m)) {
+      const char kind = detail::linear_term(m, j);
+      if ((kind == 'v' && have_c) || (kind == 'z' && have_k) || kind == 0) continue;
+      auto p = m.values();
+      p[j] = kind == 'v' ? lin.c : lin.k;
+      m.set_values(p);
+      (kind == 'v' ? have_c : have_k) = true;
+      held.push_back(j);
+    }
+    return m;
+  }
+  /// Short fits of every start on the screen window; the best, fitted in full.
+  FittedModel<Model> fit_start() {
+    const auto starts = start_models();
+    const OutputErrorOptions so = short_options(o_.start_iterations, o_.output_error.threads);
+    double best_cost = std::numeric_limits<double>::infinity();
+    Model best = starts.front().second;
+    std::size_t chosen = 0;
+    for (const auto& [name, model] : starts) {
+      Model m = model;
+      say("start " + name + ": short output-error fit");
+      const double cost = short_fit(m, screen_segments_, pinned_, so);
+      out_.starts.push_back({name, 100 * std::sqrt(cost / double(screen_segments_.size())), false});
+      if (cost < best_cost || out_.starts.size() == 1) best_cost = cost, best = m, chosen = out_.starts.size() - 1;
+    }
+    say("start model: full output-error fit");
+    FittedModel<Model> fm = refit(best, pinned_, o_.output_error.threads);
+    if (fm.score_train() > o_.start_failure_nrmse) {
+      say("start model explains less than half the output variance: trying harder");
+      auto [harder, index] = fit_start_growing(starts);
+      if (harder.score_train() < fm.score_train()) fm = harder, chosen = index;
+    }
+    out_.starts[chosen].chosen = true;
+    if (fm.score_train() > o_.start_failure_nrmse) {
+      out_.start_fit_failed = true;
+      char why[300];
+      std::snprintf(why, sizeof why,
+                    "the best start model leaves a training NRMSE of %.1f%% (> %.1f%%: it explains less than half of "
+                    "the output variance) after %zu starts, each also fitted on growing windows; effects were not "
+                    "diagnosed", fm.score_train(), o_.start_failure_nrmse, starts.size());
+      out_.start_fit_failure = why;
+      say("start fit failed");
+    }
+    return fm;
+  }
+  /// Trying harder: every start fitted on short windows first (an eighth, a quarter, half
+  /// of the fit window), growing, so a start far off cannot lose track of a long record.
+  std::pair<FittedModel<Model>, std::size_t> fit_start_growing(const std::vector<std::pair<std::string, Model>>& starts) {
+    const OutputErrorOptions so = short_options(o_.start_iterations, o_.output_error.threads);
+    double best_cost = std::numeric_limits<double>::infinity();
+    Model best = starts.front().second;
+    std::size_t chosen = out_.starts.size();
+    for (const auto& [name, model] : starts) {
+      Model m = model;
+      for (double fraction : {0.125, 0.25, 0.5, 1.0}) {
+        say("start " + name + ": short fit on " + std::to_string(int(100 * fraction)) + "% of the fit window");
+        short_fit(m, shortened(fit_segments_, fraction, 0.5), pinned_, so);
+      }
+      const double cost = output_error_cost(m, d_, screen_segments_, so);
+      out_.starts.push_back({name + ", growing windows", 100 * std::sqrt(cost / double(screen_segments_.size())), false});
+      if (cost < best_cost) best_cost = cost, best = m, chosen = out_.starts.size() - 1;
+    }
+    return {refit(best, pinned_, o_.output_error.threads), chosen};
+  }
+
+  // ---- rounds: every candidate fitted in full, the significant one kept ----
+  bool run_round(int round, FittedModel<Model>& current) {
+    std::vector<std::size_t> todo;
+    for (std::size_t c : candidates_) if (!current.model.active(c)) todo.push_back(c);
+    if (todo.empty()) return false;
+    // equation-error baseline of the current structure (the candidates' equation-error starts build on it)
+    Model base = current.model;
+    const EquationErrorFit base_fit = fit_equation_error(base, d_, ee_, pinned_);
+    const double screen_base = output_error_cost(current.model, d_, screen_segments_, short_options(1, o_.output_error.threads));
+    const unsigned threads = o_.output_error.threads;
+    const unsigned inner = todo.size() >= threads ? 1u : threads;
+    std::vector<std::vector<Trial>> results(todo.size());
+    say("round " + std::to_string(round) + ": " + std::to_string(todo.size()) + " candidates, each fitted in full");
+    parallel_for(todo.size(), threads, [&](std::size_t k) {
+      results[k] = try_candidate(round, todo[k], current, base, base_fit.cost, screen_base, inner);
+    });
+    std::vector<Trial> trials;
+    for (auto& r : results) for (auto& t : r) trials.push_back(std::move(t));
+    std::stable_sort(trials.begin(), trials.end(), [](const Trial& a, const Trial& b) {
+      return a.step.screen_reduction_percent > b.step.screen_reduction_percent;
+    });
+    const int best = decide(trials, current);
+    for (const Trial& t : trials) out_.steps.push_back(t.step);
+    if (best < 0) return false;
+    say("round " + std::to_string(round) + ": " + trials[std::size_t(best)].step.decision);
+    current = trials[std::size_t(best)].fit;
+    pinned_ = trials[std::size_t(best)].pinned;
+    add_standard_errors(current, pinned_);
+    out_.steps[out_.steps.size() - trials.size() + std::size_t(best)].parameters = current.parameters;
+    return true;
+  }
+
+  /// The full fits of one candidate: added from its best starts, and - if it generalises
+  /// active laws (its `replaces`) - put in their place.
+  std::vector<Trial> try_candidate(int round, std::size_t c, const FittedModel<Model>& current, const Model& base,
+                                   double base_cost, double screen_base, unsigned threads) {
+    Trial add;
+    add.step.step = round;
+    add.step.action = "add";
+    add.step.law = law_name(c);
+    Model m = base;
+    m.set_active(c, true);
+    add.pinned = pinned_;
+    for (std::size_t j : collinear(m, c)) add.pinned.push_back(j);
+    const auto shapes = shape_params(m, c);
+    Model ee_best = m;
+    const EquationErrorFit f = fit_equation_error(ee_best, d_, ee_, add.pinned, shapes);
+    add.step.equation_error_reduction_percent = base_cost > 0 ? 100 * (1.0 - f.cost / base_cost) : 0.0;
+    add.step.residual_correlation = detail::correlation(force_residual(current.model, ee_), law_force_column(ee_best, c, ee_));
+    const auto starts = candidate_starts(c, current.model, m, ee_best, add.pinned, shapes, threads);
+    const std::size_t full_fits = shapes.empty() ? 1 : std::size_t(std::max(1, o_.starts_per_candidate));
+    std::string failure;
+    for (std::size_t s = 0; s < starts.size() && std::size_t(add.step.starts) < full_fits; ++s) {
+      Model sm = starts[s].model;
+      const double cost = short_fit(sm, screen_segments_, add.pinned, short_options(o_.screen_iterations, threads));
+      if (s == 0) add.step.screen_reduction_percent = screen_base > 0 ? 100 * (1.0 - cost / screen_base) : 0.0;
+      say("round " + std::to_string(round) + ": " + add.step.law + " full fit from start " + std::to_string(s + 1));
+      try {
+        FittedModel<Model> fm = refit(sm, add.pinned, threads, false);
+        ++add.step.starts;
+        if (!add.fitted || fm.train_cost < add.fit.train_cost) add.fit = std::move(fm), add.fitted = true;
+      } catch (const IntegrationError& e) {
+        failure = e.what();
+      }
+    }
+    std::vector<Trial> out;
+    if (!add.fitted) {
+      add.step.decision = "rejected: the refitted model fails to simulate (" + failure + ")";
+      out.push_back(add);
+      return out;
+    }
+    record_fit(add, current);
+    out.push_back(add);
+    if (auto replace = try_replace(round, c, add, current, threads)) out.push_back(std::move(*replace));
+    return out;
+  }
+  void record_fit(Trial& t, const FittedModel<Model>& current) const {
+    t.step.refit = true;
+    t.step.errors = t.fit.errors;
+    t.step.holdout_score = t.fit.score_holdout();
+    t.step.delta_bic = bic_delta(current, t.fit);
+    t.step.parameters = t.fit.parameters;
+  }
+  /// The candidate in place of the active laws it generalises, refitted from its added fit.
+  std::optional<Trial> try_replace(int round, std::size_t c, const Trial& add, const FittedModel<Model>& current,
+                                   unsigned threads) {
+    Trial rep;
+    rep.step.step = add.step.step;
+    rep.step.law = add.step.law;
+    rep.step.action = "replace";
+    rep.step.screen_reduction_percent = add.step.screen_reduction_percent;
+    rep.pinned = add.pinned;
+    Model m = add.fit.model;
+    for (const std::string& name : Model::replaces(c)) {
+      const int i = Model::law_index(name);
+      if (i >= 0 && m.active(std::size_t(i))) m.set_active(std::size_t(i), false), rep.step.replaced.push_back(name);
+    }
+    if (rep.step.replaced.empty()) return std::nullopt;
+    say("round " + std::to_string(round) + ": " + add.step.law + " in place of the laws it generalises");
+    try {
+      rep.fit = refit(m, rep.pinned, threads, false);
+    } catch (const IntegrationError& e) {
+      rep.step.decision = std::string("rejected: the refitted model fails to simulate (") + e.what() + ")";
+      return rep;
+    }
+    rep.fitted = true;
+    rep.step.starts = 1;
+    record_fit(rep, current);
+    return rep;
+  }
+  /// Output-error starts for candidate c, best first by the short-window cost, at most one per
+  /// (family, shape value) and the later ones differing from the first in shape (or, without a
+  /// shape parameter, in family). Family 0: the current output-error values with the candidate's
+  /// equation-error parameters; family 1: the whole equation-error model (better when the
+  /// current fit sits in a poor local minimum the missing effect pushed it into). A law with one
+  /// shape parameter also starts from every point of a data-scaled grid of that shape
+  /// (amplitudes by equation error at each): the equation error is biased by the filter where
+  /// the candidate matters most (velocity reversals, displacement extremes).
+  std::vector<CandidateStart> candidate_starts(std::size_t c, const Model& current, const Model& m, const Model& ee_best,
+                                               const std::vector<std::size_t>& pin,
+                                               const std::vector<std::size_t>& shapes, unsigned threads) {
+    const auto info = m.parameters();
+    auto with_candidate = [&](const Model& from_ee) {
+      Model s0 = current;
+      s0.set_active(c, true);
+      auto p = s0.values();
+      const auto pe = from_ee.values();
+      for (std::size_t j = 0; j < info.size(); ++j)
+        if (info[j].law == int(c)) p[j] = pe[j];
+      s0.set_values(p);
+      return s0;
+    };
+    auto shape_of = [&](const Model& x) { return shapes.size() == 1 ? x.values()[shapes[0]] : 0.0; };
+    std::vector<CandidateStart> starts{{with_candidate(ee_best), 0, shape_of(ee_best), 0}, {ee_best, 1, shape_of(ee_best), 0}};
+    if (shapes.size() == 1) {
+      for (double g : shape_grid(ee_)) {
+        Model mg = m;
+        mg.set_value(info[shapes[0]].name, g);
+        std::vector<std::size_t> pin_g = pin;
+        pin_g.push_back(shapes[0]);
+        fit_equation_error(mg, d_, ee_, pin_g);
+        starts.push_back({with_candidate(mg), 0, g, 0});
+        starts.push_back({mg, 1, g, 0});
+      }
+    }
+    probe_invisible_amplitudes(c, current, m, pin, shapes, starts, threads);
+    const OutputErrorOptions so = short_options(1, threads);
+    for (CandidateStart& s : starts) {
+      s.cost = output_error_cost(s.model, d_, screen_segments_, so);
+      simulations_ += long(screen_segments_.size());
+    }
+    std::stable_sort(starts.begin(), starts.end(), [](const CandidateStart& a, const CandidateStart& b) { return a.cost < b.cost; });
+    std::vector<CandidateStart> out;
+    for (const CandidateStart& s : starts) {
+      if (!std::isfinite(s.cost) && !out.empty()) continue;
+      const bool distinct = out.empty() || (shapes.size() == 1 ? std::abs(std::log(s.shape / out.front().shape)) > std::log(1.5)
+                                                                : s.family != out.front().family);
+      if (distinct) out.push_back(s);
+    }
+    return out;
+  }
+  /// A shape start whose amplitudes the equation error left at zero (an effect it cannot see)
+  /// gets one output-error step in those amplitudes alone: otherwise every shape value scores
+  /// the same and the grid picks nothing.
+  void probe_invisible_amplitudes(std::size_t c, const Model& current, const Model& m, const std::vector<std::size_t>& pin,
+                                  const std::vector<std::size_t>& shapes, std::vector<CandidateStart>& starts,
+                                  unsigned threads) {
+    std::vector<std::size_t> amplitudes, others;
+    const auto info = m.parameters();
+    for (std::size_t j = 0; j < info.size(); ++j) {
+      const bool free_amp = info[j].law == int(c) && !info[j].shape && std::find(pin.begin(), pin.end(), j) == pin.end();
+      (free_amp ? amplitudes : others).push_back(j);
+    }
+    if (shapes.size() != 1 || amplitudes.empty()) return;
+    OutputErrorOptions probe = short_options(1, threads);
+    probe.lm.broyden_every = 0;
+    const auto scale = parameter_scales(m, ee_);
+    for (CandidateStart& s : starts) {
+      const auto p = s.model.values();
+      bool zero = true;
+      for (std::size_t j : amplitudes) zero = zero && p[j] == 0.0;
+      if (!zero || s.family != 0 || s.model.M != current.M) continue;   // only the current-values variants
+      try {
+        simulations_ += fit_output_error(s.model, d_, screen_segments_, scale, others, probe).simulations;
+      } catch (const IntegrationError&) {
+      }
+    }
+  }
+
+  /// Decides a round: which trials are significant, which one is kept (index, or -1).
+  int decide(std::vector<Trial>& trials, const FittedModel<Model>& current) const {
     int best = -1;
-    FittedModel<Model> best_fit;
-    std::vector<std::size_t> best_pinned;
-    std::vector<std::size_t> step_index;
-    for (std::size_t k = 0; k < screened.size(); ++k) {
+    std::vector<char> significant(trials.size(), 0);
+    for (std::size_t k = 0; k < trials.size(); ++k) {
+      const Trial& t = trials[k];
+      if (!t.fitted) continue;
+      const double gain = 1.0 - t.step.holdout_score / current.score_holdout();
+      significant[k] = gain > o_.min_holdout_improvement && t.step.delta_bic < 0;
+      if (significant[k] && (best < 0 || t.step.delta_bic < trials[std::size_t(best)].step.delta_bic)) best = int(k);
+    }
+    for (std::size_t k = 0; k < trials.size(); ++k) {
+      Step& st = trials[k].step;
+      if (!trials[k].fitted) continue;
+      char buf[200];
+      std::snprintf(buf, sizeof buf, "held-out error %s, training BIC %+.1f, %d full fit(s)",
+                    detail::percent(st.holdout_score / current.score_holdout() - 1.0).c_str(), st.delta_bic, st.starts);
+      std::string what = st.action == "replace" ? "replaced " : "added: ";
+      if (st.action == "replace") {
+        for (std::size_t i = 0; i < st.replaced.size(); ++i) what += (i ? " and " : "") + st.replaced[i];
+        what += " by " + st.law + ": ";
+      }
+      st.accepted = int(k) == best;
+      st.decision = st.accepted ? what + buf
+                    : significant[k] ? std::string("rejected: another trial has a lower BIC (") + buf + ")"
+                                     : std::string("rejected: not significant (") + buf + ")";
+    }
+    return best;
+  }
+
+  /// Drops every active law whose amplitudes are all within drop_sigmas standard errors of
+  /// zero, unless the held-out error then worsens by more than half the acceptance margin.
+  void drop_insignificant(int round, FittedModel<Model>& current) {
+    for (std::size_t law = 0; law < Model::law_count; ++law) {
+      if (!current.model.active(law) || !amplitudes_insignificant(current, law)) continue;
       Step st;
       st.step = round;
-      st.action = "add";
-      st.law = names[screened[k].law];
-      st.screen_reduction_percent = 100 * screened[k].reduction;
-      st.equation_error_reduction_percent = 100 * screened[k].ee_reduction;
-      st.residual_correlation = screened[k].correlation;
-      // a runner-up is refitted only when it is a look-alike of the leader (its short fit
-      // explains at least `runner_up_fraction` of what the leader's does)
-      const bool contender = k == 0 || screened[k].reduction >= o.runner_up_fraction * screened[0].reduction;
-      if (int(k) < o.refit_per_step && contender && screened[k].reduction > o.min_screen_reduction) {
-        // start: the short output-error fit of the screen
-        Model m = screened[k].model;
-        FittedModel<Model> fm;
-        try {
-          refit(m, screened[k].pinned, fm);
-        } catch (const IntegrationError& e) {
-          st.decision = std::string("rejected: the refitted model fails to simulate (") + e.what() + ")";
-          out.steps.push_back(st);
-          continue;
-        }
-        st.refit = true;
-        st.errors = fm.errors;
-        st.holdout_score = fm.score_holdout();
-        st.delta_bic = bic_delta(current, fm);
-        st.parameters = fm.parameters;
-        if (best < 0 || fm.score_holdout() < best_fit.score_holdout()) {
-          best = int(out.steps.size());
-          best_fit = fm;
-          best_pinned = screened[k].pinned;
-        }
-      } else {
-        st.decision = "not refitted: a short output-error fit explains less than the refitted candidates";
-      }
-      step_index.push_back(out.steps.size());
-      out.steps.push_back(st);
-    }
-    bool accepted = false;
-    for (std::size_t idx : step_index) {
-      Step& st = out.steps[idx];
-      if (!st.refit) continue;
-      const double gain = 1.0 - st.holdout_score / current.score_holdout();
-      const bool significant = gain > o.min_holdout_improvement && st.delta_bic < 0;
-      char buf[200];
-      std::snprintf(buf, sizeof buf, "held-out error %+.1f%%, training BIC %+.1f", -100 * gain, st.delta_bic);
-      if (int(idx) == best && significant) {
-        st.accepted = true;
-        st.decision = std::string("added: ") + buf;
-        accepted = true;
-      } else if (significant) {
-        st.decision = std::string("rejected: another candidate explains more (") + buf + ")";
-      } else {
-        st.decision = std::string("rejected: not significant (") + buf + ")";
-      }
-    }
-    if (!accepted) break;
-    {
-      // A candidate whose amplitudes all end within drop_sigmas standard errors of
-      // zero did not earn its gain: the refit of the other parameters did (the
-      // previous fit had not converged). Keep that refit without the candidate.
-      const std::size_t law = std::size_t(Model::law_index(out.steps[std::size_t(best)].law));
-      const auto info_b = best_fit.model.parameters();
-      const auto p_b = best_fit.model.values();
-      bool any = false, insignificant = true;
-      for (std::size_t j = 0; j < info_b.size(); ++j) {
-        if (info_b[j].law != int(law) || info_b[j].shape) continue;
-        if (std::find(best_pinned.begin(), best_pinned.end(), j) != best_pinned.end()) continue;
-        any = true;
-        const double se = best_fit.standard_error[j];
-        if (!(std::abs(p_b[j]) <= o.drop_sigmas * (std::isfinite(se) ? se : 0.0))) insignificant = false;
-      }
-      if (any && insignificant) {
-        Step& st = out.steps[std::size_t(best)];
-        st.accepted = false;
-        st.decision = "rejected: its amplitudes are within " + std::to_string(o.drop_sigmas).substr(0, 3) +
-                      " standard errors of zero (the gain came from refitting the others, kept without it)";
-        Model m = best_fit.model;
-        m.set_active(law, false);
-        FittedModel<Model> fm;
-        refit(m, pinned, fm);
-        if (fm.score_holdout() < current.score_holdout()) current = fm;
+      st.action = "drop";
+      st.law = law_name(law);
+      Model m = current.model;
+      m.set_active(law, false);
+      say("round " + std::to_string(round) + ": refit without " + st.law);
+      FittedModel<Model> fm;
+      try {
+        fm = refit(m, pinned_, o_.output_error.threads);
+      } catch (const IntegrationError& e) {
+        st.decision = std::string("kept: the model without it fails to simulate (") + e.what() + ")";
+        out_.steps.push_back(st);
         continue;
       }
+      st.refit = true;
+      st.starts = 1;
+      st.errors = fm.errors;
+      st.holdout_score = fm.score_holdout();
+      st.delta_bic = bic_delta(current, fm);
+      st.parameters = fm.parameters;
+      st.accepted = fm.score_holdout() <= current.score_holdout() * (1.0 + 0.5 * o_.min_holdout_improvement);
+      st.decision = st.accepted ? "dropped: every amplitude within " + detail::num_text(o_.drop_sigmas) +
+                                      " standard errors of zero and the held-out error does not worsen (" +
+                                      detail::percent(st.holdout_score / current.score_holdout() - 1.0) + ")"
+                                : "kept: its amplitude is insignificant but removing it worsens the held-out error (" +
+                                      detail::percent(st.holdout_score / current.score_holdout() - 1.0) + ")";
+      if (st.accepted) current = std::move(fm);
+      out_.steps.push_back(st);
     }
-    out.effects_added.push_back(out.steps[std::size_t(best)].law);
-    current = best_fit;
-    pinned = best_pinned;
   }
-  // ---- drop starting terms the data shows absent (tested on the final model, when the misfit
-  // of a missing effect no longer inflates the standard errors) ----
-  const auto info = current.model.parameters();
-  const int drop_round = int(out.effects_added.size()) + 1;
-  for (std::size_t law : start) {
-    if (!current.model.active(law)) continue;
-    bool absent = true, any = false;
-    const auto p = current.model.values();
-    for (std::size_t j = 0; j < info.size(); ++j) {
-      if (info[j].law != int(law) || info[j].shape) continue;
-      any = true;
-      const double se = current.standard_error[j];
-      if (!(std::abs(p[j]) <= o.drop_sigmas * (std::isfinite(se) ? se : 0.0)) && p[j] != 0.0) absent = false;
-    }
-    if (!any || !absent) continue;
-    Step st;
-    st.step = drop_round;
-    st.action = "drop";
-    st.law = names[law];
-    Model m = current.model;
-    m.set_active(law, false);
-    FittedModel<Model> fm;
-    refit(m, pinned, fm);
-    st.refit = true;
-    st.errors = fm.errors;
-    st.holdout_score = fm.score_holdout();
-    st.delta_bic = bic_delta(current, fm);
-    st.parameters = fm.parameters;
-    // keep the drop unless the held-out error clearly worsens
-    st.accepted = fm.score_holdout() <= current.score_holdout() * (1.0 + 0.5 * o.min_holdout_improvement);
-    st.decision = st.accepted ? "dropped: every amplitude within " + std::to_string(o.drop_sigmas).substr(0, 3) +
-                                    " standard errors of zero and the held-out error does not worsen"
-                              : "kept: its amplitude is insignificant but removing it worsens the held-out error";
-    if (st.accepted) {
-      out.terms_dropped.push_back(names[law]);
-      current = fm;
-    }
-    out.steps.push_back(st);
+
+  std::string rule() const {
+    char r[1400];
+    std::snprintf(r, sizeof r,
+                  "the start model is the best of several starts (equation error, linear frequency response, linear ARX, mass prior) by a short "
+                  "output-error fit, fitted in full; it failed when its training NRMSE exceeds %.1f%% (it explains less "
+                  "than half the output variance), and then no effect is diagnosed. In each round every candidate is "
+                  "fitted in full by output error (from its best %d starts if it has a shape parameter), and, if it "
+                  "generalises active laws, also in their place; a trial is significant when its held-out error falls "
+                  "by more than %.0f%% and the training BIC (n_eff ln cost + k ln n_eff, n_eff = residuals / "
+                  "autocorrelation inflation) falls; the significant trial with the lowest BIC is kept; after every "
+                  "round a law whose amplitudes are all within %.1f standard errors of zero is dropped unless the "
+                  "held-out error worsens by more than %.0f%%; rounds repeat until no trial is significant; the "
+                  "residual is unexplained when its rms exceeds %.1f times the noise floor after the loop",
+                  o_.start_failure_nrmse, o_.starts_per_candidate, 100 * o_.min_holdout_improvement, o_.drop_sigmas,
+                  50 * o_.min_holdout_improvement, o_.unexplained_ratio);
+    return r;
   }
-  out.after = current;
-  out.diagnosis_after = diagnose(current.model, d, current.evaluation);
-  out.unexplained_residual = out.diagnosis_after.residual_to_noise > o.unexplained_ratio;
-  char rule[400];
-  std::snprintf(rule, sizeof rule,
-                "a candidate is kept when its held-out error falls by more than %.0f%% and the training BIC "
-                "(n_eff ln cost + k ln n_eff, n_eff = residuals / autocorrelation inflation) falls; a starting "
-                "term is dropped when all its amplitudes are within %.1f standard errors of zero; the residual "
-                "is unexplained when its rms exceeds %.1f times the noise floor after the loop",
-                100 * o.min_holdout_improvement, o.drop_sigmas, o.unexplained_ratio);
-  out.rule = rule;
-  out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - clock0).count();
-  return out;
+};
+
+/// Fits and closes the loop on a prepared data set. Model is an IdentifiedModel<Laws...>.
+template <class Model = DefaultModel<>>
+Identification<Model> identify(const DataSet& d, const IdentifyOptions& o = {}) {
+  return IdentificationLoop<Model>(d, o).run();
 }
 
 }  // namespace nlh

@@ -6,10 +6,12 @@
 // force-law concept.
 #pragma once
 #include <cmath>
+#include <iterator>
 #include <limits>
 #include <map>
 #include <string>
 #include <string_view>
+#include <type_traits>
 #include <vector>
 
 #include "../forces.hpp"
@@ -84,6 +86,19 @@ struct ModelParameter {
   // from data-scaled values. Every other parameter is an amplitude (starts at 0).
   bool shape = false;
 };
+
+/// Optional member of a force law: the laws it generalises, e.g.
+///   static constexpr std::array<std::string_view, 2> replaces = {"coulomb_friction", "stribeck_friction"};
+/// Identification then also tries the law with those terms switched off.
+template <class, class = void> struct has_replaces : std::false_type {};
+template <class L>
+struct has_replaces<L, std::void_t<decltype(std::string_view(*std::begin(L::replaces)))>> : std::true_type {};
+template <class L> std::vector<std::string> replaced_laws() {
+  std::vector<std::string> out;
+  if constexpr (has_replaces<L>::value)
+    for (std::string_view n : L::replaces) out.emplace_back(n);
+  return out;
+}
 
 /// M z'' + sum of the active laws = drive, with laws Laws... (all switchable).
 template <class... Laws>
@@ -181,6 +196,11 @@ class IdentifiedModel {
     double f = 0.0;
     visit_law(i, [&](const auto& law) { f = exact_force(law, z, v); });
     return f;
+  }
+  /// Names of the laws law i generalises (its `replaces` member; empty for a law without one).
+  static std::vector<std::string> replaces(std::size_t i) {
+    const std::vector<std::vector<std::string>> all{replaced_laws<Laws>()...};
+    return i < all.size() ? all[i] : std::vector<std::string>{};
   }
   /// Sum of the active laws' forces at (z, v), exact sign.
   double total_force(double z, double v) const {

@@ -262,11 +262,10 @@ inline double autocorrelation_inflation(const Eigen::VectorXd& r, const std::vec
   return weight > 0 ? total / weight : 1.0;
 }
 
-/// Fits the free parameters of `model` by output error on `segments`, in place.
 template <class Model>
-OutputErrorFit fit_output_error(Model& model, const DataSet& d, const std::vector<Segment>& segments,
-                                const std::vector<double>& scale, const std::vector<std::size_t>& pinned = {},
-                                const OutputErrorOptions& options = {}) {
+OutputErrorProblem<Model> output_error_problem(const Model& model, const DataSet& d, const std::vector<Segment>& segments,
+                                               const std::vector<double>& scale, const std::vector<std::size_t>& pinned,
+                                               const OutputErrorOptions& options) {
   OutputErrorProblem<Model> prob;
   prob.base = model;
   prob.data = &d;
@@ -276,6 +275,34 @@ OutputErrorFit fit_output_error(Model& model, const DataSet& d, const std::vecto
   prob.scale = scale;
   prob.options = options;
   prob.prepare();
+  return prob;
+}
+
+/// Standard errors and autocorrelation inflation at q (residual r there); J is reused when
+/// it is a full Jacobian at q (`exact`), else computed. Returns the simulations it took.
+template <class Model>
+int add_standard_errors(const OutputErrorProblem<Model>& prob, const Eigen::VectorXd& q, const Eigen::VectorXd& r,
+                        Eigen::MatrixXd J, bool exact, OutputErrorFit& out) {
+  int sims = 0;
+  // the covariance needs a full Jacobian at the optimum (not a Broyden update)
+  if (!exact || J.rows() != Eigen::Index(prob.rows) || J.cols() != Eigen::Index(prob.free.size())) {
+    prob.jacobian(q, r, J);
+    sims += int(prob.segments.size() * prob.free.size());
+  }
+  out.autocorrelation_inflation = autocorrelation_inflation(r, prob.offsets());
+  const Eigen::MatrixXd cov = lm_covariance(J, r.squaredNorm(), out.autocorrelation_inflation);
+  out.standard_error.assign(prob.info.size(), std::numeric_limits<double>::quiet_NaN());
+  for (std::size_t k = 0; k < prob.free.size(); ++k)
+    out.standard_error[prob.free[k]] = std::sqrt(std::max(0.0, cov(Eigen::Index(k), Eigen::Index(k))));
+  return sims;
+}
+
+/// Fits the free parameters of `model` by output error on `segments`, in place.
+template <class Model>
+OutputErrorFit fit_output_error(Model& model, const DataSet& d, const std::vector<Segment>& segments,
+                                const std::vector<double>& scale, const std::vector<std::size_t>& pinned = {},
+                                const OutputErrorOptions& options = {}) {
+  const OutputErrorProblem<Model> prob = output_error_problem(model, d, segments, scale, pinned, options);
   std::vector<Bound> bounds;
   for (std::size_t j : prob.free) bounds.push_back(prob.info[j].bound);
   OutputErrorFit out;
@@ -300,20 +327,25 @@ OutputErrorFit fit_output_error(Model& model, const DataSet& d, const std::vecto
   out.cost = fit.cost;
   out.iterations = fit.iterations;
   out.residuals = prob.rows;
-  out.simulations = sims;
   out.standard_error.assign(prob.info.size(), std::numeric_limits<double>::quiet_NaN());
-  if (!options.standard_errors) return out;
-  // the covariance needs a full Jacobian at the optimum (not a Broyden update)
-  Eigen::MatrixXd J = fit.J;
-  if (!fit.jacobian_exact || J.rows() != Eigen::Index(prob.rows) || J.cols() != Eigen::Index(prob.free.size())) {
-    prob.jacobian(fit.p, fit.r, J);
-    sims += int(segments.size() * prob.free.size());
-  }
+  if (options.standard_errors) sims += add_standard_errors(prob, fit.p, fit.r, fit.J, fit.jacobian_exact, out);
   out.simulations = sims;
-  out.autocorrelation_inflation = autocorrelation_inflation(fit.r, prob.offsets());
-  const Eigen::MatrixXd cov = lm_covariance(J, fit.cost, out.autocorrelation_inflation);
-  for (std::size_t k = 0; k < prob.free.size(); ++k)
-    out.standard_error[prob.free[k]] = std::sqrt(std::max(0.0, cov(Eigen::Index(k), Eigen::Index(k))));
+  return out;
+}
+
+/// Standard errors of `model`'s free parameters where it stands (a fit without them, done).
+template <class Model>
+OutputErrorFit output_error_standard_errors(const Model& model, const DataSet& d, const std::vector<Segment>& segments,
+                                            const std::vector<double>& scale, const std::vector<std::size_t>& pinned = {},
+                                            const OutputErrorOptions& options = {}) {
+  const OutputErrorProblem<Model> prob = output_error_problem(model, d, segments, scale, pinned, options);
+  OutputErrorFit out;
+  out.free = prob.free;
+  Eigen::VectorXd r;
+  prob.residual(prob.start(), r);
+  out.cost = out.cost_start = r.squaredNorm();
+  out.residuals = prob.rows;
+  out.simulations = int(segments.size()) + add_standard_errors(prob, prob.start(), r, Eigen::MatrixXd(), false, out);
   return out;
 }
 

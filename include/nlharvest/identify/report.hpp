@@ -47,15 +47,20 @@ inline std::string diagnosis_block(const Diagnosis& g) {
 template <class Model>
 std::string summary(const Identification<Model>& id) {
   std::ostringstream s;
+  if (id.start_fit_failed) s << "START FIT FAILED: " << id.start_fit_failure << "\n\n";
   s << "NRMSE = 100 rms(z_sim - z) / rms(z - mean z), pooled over samples\n";
   for (const auto& n : id.notes) s << "note: " << n << "\n";
+  s << "\nstarts (short output-error fit, NRMSE rms over the training records' short windows):\n";
+  for (const StartTrial& t : id.starts)
+    s << "  " << t.name << ": " << detail::num(t.short_fit_nrmse_percent, "%.3f") << "%" << (t.chosen ? "  <- chosen" : "") << "\n";
   s << "\nstart model: " << detail::errors_line(id.before.errors) << "\n" << detail::parameters_block(id.before.parameters);
   s << "  diagnosis of the start model:\n" << detail::diagnosis_block(id.diagnosis_before);
   int round = -1;
   for (const Step& st : id.steps) {
     if (st.step != round) s << "\nround " << st.step << ":\n", round = st.step;
     s << "  " << st.action << " " << st.law;
-    if (std::isfinite(st.screen_reduction_percent))
+    for (std::size_t i = 0; i < st.replaced.size(); ++i) s << (i ? " and " : " in place of ") << st.replaced[i];
+    if (std::isfinite(st.screen_reduction_percent) && st.action == "add")
       s << " (short output-error fit: cost reduction " << detail::num(st.screen_reduction_percent, "%.2f")
         << "%; equation-error reduction " << detail::num(st.equation_error_reduction_percent, "%.2f") << "%, residual correlation "
         << detail::num(st.residual_correlation, "%.3f") << ")";
@@ -70,6 +75,7 @@ std::string summary(const Identification<Model>& id) {
   s << "\nterms dropped: ";
   if (id.terms_dropped.empty()) s << "none";
   for (std::size_t i = 0; i < id.terms_dropped.size(); ++i) s << (i ? ", " : "") << id.terms_dropped[i];
+  s << "\nstart fit failed: " << (id.start_fit_failed ? "yes" : "no");
   s << "\nunexplained residual: " << (id.unexplained_residual ? "yes" : "no") << "\nrule: " << id.rule << "\n";
   s << "time " << detail::num(id.seconds, "%.1f") << " s, " << id.simulations << " simulations\n";
   return s.str();

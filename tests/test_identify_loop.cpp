@@ -1,0 +1,127 @@
+// The identification loop's starts and decisions: a start the equation error
+// gets wrong is recovered by the other starts; a record set no start model can
+// explain is reported as such (start_fit_failed), not diagnosed; two effects in
+// one record set are both found; a law that generalises active terms replaces
+// them (its `replaces` member). Small records keep each case short.
+#include <catch2/catch.hpp>
+
+#include <nlharvest/nlharvest.hpp>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <random>
+#include <string>
+#include <string_view>
+
+using namespace nlh;
+
+namespace {
+constexpr double m_true = 2.0, M_true = 2.5, k_true = 1974.0, c1_true = 3.0, fs_true = 1.0;
+
+SteppedSinePlan small_plan(std::vector<double> frequencies, std::vector<double> amplitudes, double duration_s) {
+  SteppedSinePlan plan;
+  plan.frequencies_hz = std::move(frequencies);
+  plan.amplitudes = std::move(amplitudes);
+  plan.duration_s = duration_s;
+  plan.sample_rate_hz = 200;
+  plan.ramp_s = 1;
+  return plan;
+}
+
+bool has(const std::vector<std::string>& v, const std::string& x) { return std::find(v.begin(), v.end(), x) != v.end(); }
+
+/// Dry friction with a different level in each sliding direction: generalises Coulomb
+/// friction (equal levels), so it declares `replaces`.
+struct DirectionalFriction {
+  static constexpr std::string_view name = "directional_friction";
+  static constexpr bool set_valued = true;
+  static constexpr std::array<std::string_view, 1> replaces = {"coulomb_friction"};
+  double f_positive = 0.0, f_negative = 0.0;   // N, friction level sliding in +z and in -z
+  Power power = Power::lost;
+  template <class V> void parameters(V&& visit) {
+    visit("f_positive", f_positive, Bound::nonnegative);
+    visit("f_negative", f_negative, Bound::nonnegative);
+  }
+  double slip_force(double, double, int direction) const { return direction > 0 ? f_positive : -f_negative; }
+  double dslip_dz(double, double, int) const { return 0.0; }
+  double dslip_dv(double, double, int) const { return 0.0; }
+  double stick_limit(int direction) const { return direction > 0 ? f_positive : f_negative; }
+  Describing describing(double Z, double w) const { return numerical_describing(*this, Z, w, 256); }
+};
+}  // namespace
+
+TEST_CASE("a law declares the laws it generalises; laws without the member replace nothing") {
+  using Model = IdentifiedModel<LinearViscous, CoulombFriction, LinearSpring, DirectionalFriction>;
+  check_force_law<DirectionalFriction>();
+  CHECK(has_replaces<DirectionalFriction>::value);
+  CHECK_FALSE(has_replaces<CoulombFriction>::value);
+  CHECK(Model::replaces(std::size_t(Model::law_index("directional_friction"))) == std::vector<std::string>{"coulomb_friction"});
+  CHECK(Model::replaces(std::size_t(Model::law_index("coulomb_friction"))).empty());
+}
+
+TEST_CASE("a candidate that generalises an active law replaces it") {
+  using Model = IdentifiedModel<LinearViscous, CoulombFriction, LinearSpring, DirectionalFriction>;
+  const auto records = virtual_stepped_sine(m_true, M_true, Forces(LinearViscous{c1_true}, DirectionalFriction{1.4, 0.6}),
+                                            LinearSpring{k_true}, small_plan({4, 5, 6}, {0.002, 0.004}, 6), Noise{}, 21);
+  const auto id = identify<Model>(make_dataset(records));
+  INFO(summary(id));
+  CHECK_FALSE(id.start_fit_failed);
+  const auto replace = std::find_if(id.steps.begin(), id.steps.end(), [](const Step& s) { return s.accepted && s.action == "replace"; });
+  REQUIRE(replace != id.steps.end());
+  CHECK(replace->law == "directional_friction");
+  CHECK(replace->replaced == std::vector<std::string>{"coulomb_friction"});
+  CHECK(replace->decision.find("replaced coulomb_friction by directional_friction") == 0);
+  CHECK(id.after.model.active_law_names() == std::vector<std::string>{"linear_damping", "linear_stiffness", "directional_friction"});
+  CHECK(has(id.terms_dropped, "coulomb_friction"));
+  for (const auto& [name, truth] : std::map<std::string, double>{{"directional_friction.f_positive", 1.4},
+                                                                 {"directional_friction.f_negative", 0.6}}) {
+    const auto& p = id.after.parameters.at(name);
+    INFO(name << " = " << p.value << " +- " << p.standard_error);
+    CHECK(std::abs(p.value - truth) <= 3 * p.standard_error + 0.01 * truth);
+  }
+}
+
+TEST_CASE("a record set no start model can explain is reported as a failed start fit") {
+  auto records = virtual_stepped_sine(m_true, M_true, Forces(LinearViscous{c1_true}, CoulombFriction{fs_true}),
+                                      LinearSpring{k_true}, small_plan({4, 6, 8}, {0.003}, 5), Noise{}, 22);
+  // z replaced by slowly varying noise unrelated to the drive (an AR(1) process: it moves,
+  // so the equation error has samples, but nothing the excitation explains)
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> gauss(0.0, 1e-4);
+  for (Record& r : records) {
+    double x = 0;
+    for (double& z : r.z) z = x = 0.98 * x + gauss(rng);
+  }
+  const auto id = identify<DefaultModel<>>(make_dataset(records));
+  INFO(summary(id));
+  CHECK(id.start_fit_failed);
+  CHECK(id.start_fit_failure.find("explains less than half") != std::string::npos);
+  CHECK(id.effects_added.empty());
+  CHECK(summary(id).find("START FIT FAILED") == 0);
+  CHECK(id.before.score_train() > 70.7);
+}
+
+TEST_CASE("two effects in one record set are both found: a softening spring and Stribeck friction") {
+  const auto records = virtual_stepped_sine(
+      m_true, M_true, Forces(LinearViscous{c1_true}, CoulombFriction{fs_true}, StribeckFriction{0.0, 1.0, 0.01}),
+      Forces(LinearSpring{k_true}, CubicSpring{-2e6}), small_plan({4, 5, 6}, {0.002, 0.004}, 6), Noise{}, 23);
+  IdentifyOptions o;
+  // the look-alikes of the two effects (end stops for a cubic spring, cubic damping for
+  // friction), not every law: keeps the case short
+  o.candidates = {"cubic_stiffness", "stribeck_friction", "end_stops", "cubic_damping"};
+  std::vector<std::string> progress;
+  o.progress = [&](const std::string& line) { progress.push_back(line); };
+  const auto id = identify<DefaultModel<>>(make_dataset(records), o);
+  INFO(summary(id));
+  CHECK_FALSE(id.start_fit_failed);
+  CHECK(has(id.effects_added, "cubic_stiffness"));
+  CHECK(has(id.effects_added, "stribeck_friction"));
+  const auto& k3 = id.after.parameters.at("cubic_stiffness.k3");
+  CHECK(std::abs(k3.value + 2e6) <= 3 * k3.standard_error + 0.02 * 2e6);
+  CHECK(id.after.errors.holdout <= 0.5 * id.before.errors.holdout);
+  CHECK_FALSE(id.unexplained_residual);
+  REQUIRE_FALSE(progress.empty());
+  CHECK(progress.front().find(" s] start") != std::string::npos);
+  CHECK(std::any_of(progress.begin(), progress.end(), [](const std::string& l) { return l.find("round 2") != std::string::npos; }));
+}
