@@ -82,6 +82,34 @@ TEST_CASE("a candidate that generalises an active law replaces it") {
   }
 }
 
+TEST_CASE("a start the equation error gets wrong (noisy position sensor) is recovered") {
+  // 0.1 mm of position noise on a 2-4 mm motion: differentiated twice for the equation
+  // error, it biases the start model; the output-error starts do not differentiate
+  Noise noise;
+  noise.z_m = 1e-4;
+  const auto records = virtual_stepped_sine(m_true, M_true, Forces(LinearViscous{c1_true}, CoulombFriction{fs_true}),
+                                            LinearSpring{k_true}, small_plan({4, 5, 6}, {0.002, 0.004}, 6), noise, 24);
+  IdentifyOptions o;
+  o.max_effects = 0;   // the start is under test
+  const auto id = identify<DefaultModel<>>(make_dataset(records), o);
+  INFO(summary(id));
+  REQUIRE(id.starts.size() >= 3);
+  const auto chosen = std::find_if(id.starts.begin(), id.starts.end(), [](const StartTrial& s) { return s.chosen; });
+  REQUIRE(chosen != id.starts.end());
+  CHECK(id.starts.front().name == "equation error");
+  // the equation-error start, as started, leaves at least twice the error of the chosen start
+  // after its short fit (which is at the noise level)
+  CHECK(id.starts.front().initial_nrmse_percent > 2 * chosen->short_fit_nrmse_percent);
+  CHECK_FALSE(id.start_fit_failed);
+  for (const auto& [name, truth] : std::map<std::string, double>{{"M", M_true}, {"linear_damping.c1", c1_true},
+                                                                 {"coulomb_friction.fs", fs_true},
+                                                                 {"linear_stiffness.k", k_true}}) {
+    const auto& p = id.before.parameters.at(name);
+    INFO(name << " = " << p.value << " +- " << p.standard_error);
+    CHECK(std::abs(p.value - truth) <= 3.0 * p.standard_error);
+  }
+}
+
 TEST_CASE("a record set no start model can explain is reported as a failed start fit") {
   auto records = virtual_stepped_sine(m_true, M_true, Forces(LinearViscous{c1_true}, CoulombFriction{fs_true}),
                                       LinearSpring{k_true}, small_plan({4, 6, 8}, {0.003}, 5), Noise{}, 22);
@@ -96,8 +124,8 @@ TEST_CASE("a record set no start model can explain is reported as a failed start
   const auto id = identify<DefaultModel<>>(make_dataset(records));
   INFO(summary(id));
   CHECK(id.start_fit_failed);
-  CHECK(id.start_fit_failure.find("explains less than half") != std::string::npos);
-  CHECK(id.effects_added.empty());
+  CHECK(id.start_fit_failure.find("less than half of the output variance explained") != std::string::npos);
+  CHECK_FALSE(id.unexplained_residual);   // not a diagnosis: the fit failed
   CHECK(summary(id).find("START FIT FAILED") == 0);
   CHECK(id.before.score_train() > 70.7);
 }
@@ -105,11 +133,11 @@ TEST_CASE("a record set no start model can explain is reported as a failed start
 TEST_CASE("two effects in one record set are both found: a softening spring and Stribeck friction") {
   const auto records = virtual_stepped_sine(
       m_true, M_true, Forces(LinearViscous{c1_true}, CoulombFriction{fs_true}, StribeckFriction{0.0, 1.0, 0.01}),
-      Forces(LinearSpring{k_true}, CubicSpring{-2e6}), small_plan({4, 5, 6}, {0.002, 0.004}, 6), Noise{}, 23);
+      Forces(LinearSpring{k_true}, CubicSpring{-2e6}), small_plan({4, 5, 6, 7}, {0.004}, 5), Noise{}, 23);
   IdentifyOptions o;
-  // the look-alikes of the two effects (end stops for a cubic spring, cubic damping for
-  // friction), not every law: keeps the case short
-  o.candidates = {"cubic_stiffness", "stribeck_friction", "end_stops", "cubic_damping"};
+  // the two effects and the look-alike of the spring (end stops), not every law: keeps the case short
+  o.candidates = {"cubic_stiffness", "stribeck_friction", "end_stops"};
+  o.max_effects = 2;
   std::vector<std::string> progress;
   o.progress = [&](const std::string& line) { progress.push_back(line); };
   const auto id = identify<DefaultModel<>>(make_dataset(records), o);

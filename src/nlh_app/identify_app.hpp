@@ -282,7 +282,7 @@ inline int identify_main(const IdentifyArgs& a) {
   nlohmann::json steps = nlohmann::json::array();
   for (const Step& s : id.steps)
     steps.push_back({{"round", s.step}, {"action", s.action}, {"candidate", s.law}, {"replaced", s.replaced},
-                     {"full_fits", s.starts},
+                     {"starts_tried", s.starts},
                      {"screen_reduction_percent", num(s.screen_reduction_percent)},
                      {"equation_error_reduction_percent", num(s.equation_error_reduction_percent)},
                      {"residual_correlation", num(s.residual_correlation)}, {"refit", s.refit},
@@ -292,7 +292,8 @@ inline int identify_main(const IdentifyArgs& a) {
                      {"parameters", values_json(s.parameters)}, {"standard_errors", se_json(s.parameters)}});
   nlohmann::json starts = nlohmann::json::array();
   for (const StartTrial& t : id.starts)
-    starts.push_back({{"name", t.name}, {"short_fit_nrmse_percent", num(t.short_fit_nrmse_percent)}, {"chosen", t.chosen}});
+    starts.push_back({{"name", t.name}, {"initial_nrmse_percent", num(t.initial_nrmse_percent)},
+                      {"short_fit_nrmse_percent", num(t.short_fit_nrmse_percent)}, {"chosen", t.chosen}});
   nlohmann::json rep = {
       {"schema", report_schema},
       {"version", report_version},

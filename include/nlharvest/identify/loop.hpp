@@ -40,7 +40,7 @@ struct IdentifyOptions {
   double min_holdout_improvement = 0.10;    // relative decrease of the held-out error
   double drop_sigmas = 2.0;                 // a law whose amplitudes are all within this many se of 0 is dropped
   int max_effects = 4;                      // rounds of adding effects
-  int starts_per_candidate = 2;             // full fits per candidate with a shape parameter (others: 1 + 1 replace)
+  int starts_per_candidate = 2;             // short fits per candidate from its best distinct starts; the best is fitted in full
   double unexplained_ratio = 3.0;           // final residual / noise floor above this: unexplained
   // The start fit failed when its training NRMSE exceeds this (percent): 70.7% = the
   // model explains less than half of the output variance.
@@ -52,7 +52,7 @@ struct IdentifyOptions {
   // Short fits (ranking starts) use a shorter, sparser window at a looser tolerance.
   double screen_window_fraction = 0.5;       // of the fit window (at least 2 s)
   std::size_t screen_samples = 600;          // per record
-  int screen_iterations = 4;
+  int screen_iterations = 12;                // short fits of candidates: to convergence, at most this many iterations
   double screen_rtol = 1e-5;
   std::function<void(const std::string&)> progress;   // progress lines during the fits (empty: silent)
 };
@@ -91,7 +91,7 @@ struct Step {
   double screen_reduction_percent = std::numeric_limits<double>::quiet_NaN();   // short output-error cost reduction
   double equation_error_reduction_percent = std::numeric_limits<double>::quiet_NaN();
   double residual_correlation = std::numeric_limits<double>::quiet_NaN();       // force residual vs candidate force
-  int starts = 0;                // full output-error fits behind this trial
+  int starts = 0;                // starts tried (short fits) before the full output-error fit
   bool refit = false;
   ModelErrors errors;
   double holdout_score = std::numeric_limits<double>::quiet_NaN();
@@ -104,7 +104,8 @@ struct Step {
 /// One start of the starting model, refined by a short output-error fit.
 struct StartTrial {
   std::string name;
-  double short_fit_nrmse_percent = std::numeric_limits<double>::quiet_NaN();   // rms over records, fit window
+  double initial_nrmse_percent = std::numeric_limits<double>::quiet_NaN();     // as started, rms over records, short window
+  double short_fit_nrmse_percent = std::numeric_limits<double>::quiet_NaN();   // after the short fit
   bool chosen = false;
 };
 
@@ -114,7 +115,7 @@ struct Identification {
   std::vector<std::string> effects_added, terms_dropped;
   std::vector<Step> steps;
   std::vector<StartTrial> starts;
-  bool start_fit_failed = false;     // no start explains half the output variance: effects not diagnosed
+  bool start_fit_failed = false;     // even the final model explains less than half the output variance
   std::string start_fit_failure;     // why (empty when the start fit succeeded)
   Diagnosis diagnosis_before, diagnosis_after;
   bool unexplained_residual = false;
@@ -193,19 +194,18 @@ class IdentificationLoop {
     FittedModel<Model> current = fit_start();
     out_.before = current;
     out_.diagnosis_before = diagnose(current.model, d_, current.evaluation);
-    if (!out_.start_fit_failed) {
-      int round = 1;
-      bool added = false;
-      for (; round <= o_.max_effects && run_round(round, current); ++round) {
-        added = true;
-        drop_insignificant(round, current);
-      }
-      // no effect added: test the start terms now (done after every accepted round otherwise)
-      if (!added) drop_insignificant(round, current);
+    int round = 1;
+    bool added = false;
+    for (; round <= o_.max_effects && run_round(round, current); ++round) {
+      added = true;
+      drop_insignificant(round, current);
     }
+    // no effect added: test the start terms now (done after every accepted round otherwise)
+    if (!added) drop_insignificant(round, current);
     out_.after = current;
     out_.diagnosis_after = diagnose(current.model, d_, current.evaluation);
     out_.unexplained_residual = out_.diagnosis_after.residual_to_noise > o_.unexplained_ratio;
+    check_fit_failure(out_.before, current);
     const auto names = Model::law_names();
     for (std::size_t i = 0; i < Model::law_count; ++i) {
       const bool in_start = std::find(start_.begin(), start_.end(), i) != start_.end();
@@ -240,6 +240,7 @@ class IdentificationLoop {
   std::vector<Segment> fit_segments_, screen_segments_;
   EquationErrorData ee_;
   std::vector<std::size_t> pinned_;   // parameters held at their value (collinear with others)
+  std::size_t start_count_ = 0;       // starts of the start model
   std::atomic<long> simulations_{0};
   std::chrono::steady_clock::time_point clock0_;
   std::mutex progress_mutex_;
@@ -313,7 +314,7 @@ class IdentificationLoop {
     OutputErrorOptions s = o_.output_error;
     s.max_fit_samples = o_.screen_samples;
     s.lm.max_iterations = iterations;
-    s.lm.broyden_every = iterations;
+    s.lm.broyden_every = std::min(iterations, 4);
     s.rtol = std::max(o_.screen_rtol, o_.output_error.rtol);
     s.standard_errors = false;
     s.threads = threads;
@@ -472,6 +473,7 @@ class IdentificationLoop {
   /// Short fits of every start on the screen window; the best, fitted in full.
   FittedModel<Model> fit_start() {
     const auto starts = start_models();
+    start_count_ = starts.size();
     const OutputErrorOptions so = short_options(o_.start_iterations, o_.output_error.threads);
     double best_cost = std::numeric_limits<double>::infinity();
     Model best = starts.front().second;
@@ -479,29 +481,57 @@ class IdentificationLoop {
     for (const auto& [name, model] : starts) {
       Model m = model;
       say("start " + name + ": short output-error fit");
+      const double initial = output_error_cost(m, d_, screen_segments_, so);
       const double cost = short_fit(m, screen_segments_, pinned_, so);
-      out_.starts.push_back({name, 100 * std::sqrt(cost / double(screen_segments_.size())), false});
+      out_.starts.push_back({name, short_window_nrmse(initial), short_window_nrmse(cost), false});
       if (cost < best_cost || out_.starts.size() == 1) best_cost = cost, best = m, chosen = out_.starts.size() - 1;
     }
     say("start model: full output-error fit");
     FittedModel<Model> fm = refit(best, pinned_, o_.output_error.threads);
-    if (fm.score_train() > o_.start_failure_nrmse) {
+    if (start_error(fm) > o_.start_failure_nrmse) {
       say("start model explains less than half the output variance: trying harder");
       auto [harder, index] = fit_start_growing(starts);
-      if (harder.score_train() < fm.score_train()) fm = harder, chosen = index;
+      if (start_error(harder) < start_error(fm)) fm = harder, chosen = index;
     }
     out_.starts[chosen].chosen = true;
-    if (fm.score_train() > o_.start_failure_nrmse) {
-      out_.start_fit_failed = true;
-      char why[300];
-      std::snprintf(why, sizeof why,
-                    "the best start model leaves a training NRMSE of %.1f%% (> %.1f%%: it explains less than half of "
-                    "the output variance) after %zu starts, each also fitted on growing windows; effects were not "
-                    "diagnosed", fm.score_train(), o_.start_failure_nrmse, starts.size());
-      out_.start_fit_failure = why;
-      say("start fit failed");
-    }
     return fm;
+  }
+  /// A short-window cost as an NRMSE in percent, rms over the records.
+  double short_window_nrmse(double cost) const { return 100 * std::sqrt(cost / double(screen_segments_.size())); }
+  /// After the loop: a model that still explains less than half of the output variance means
+  /// the fit failed (a strong missing effect may make the start miss it; the loop then adds it).
+  void check_fit_failure(const FittedModel<Model>& start, const FittedModel<Model>& final_fit) {
+    if (start_error(final_fit) <= o_.start_failure_nrmse) return;
+    out_.start_fit_failed = true;
+    char why[600];
+    std::snprintf(why, sizeof why,
+                  "the start model (best of %zu starts, each also fitted on growing windows) leaves a training NRMSE "
+                  "of %.1f%% pooled and %.1f%% averaged over records, and the final model %.1f%% and %.1f%% (both > "
+                  "%.1f%%: less than half of the output variance explained); the effects and residual listed are "
+                  "not a diagnosis",
+                  start_count_, start.score_train(), record_averaged_nrmse(start), final_fit.score_train(),
+                  record_averaged_nrmse(final_fit), o_.start_failure_nrmse);
+    out_.start_fit_failure = why;
+    out_.unexplained_residual = false;
+    say("start fit failed");
+  }
+  /// The start-failure measure: the smaller of the pooled training NRMSE (dominated by the
+  /// records that move most) and the rms over training records of each record's NRMSE. A
+  /// linear start on a strongly hardening rig misses the jump of the resonant record (pooled
+  /// error above 100%) yet explains the other records: that is a missing effect, not a failed fit.
+  double start_error(const FittedModel<Model>& fm) const { return std::min(fm.score_train(), record_averaged_nrmse(fm)); }
+  double record_averaged_nrmse(const FittedModel<Model>& fm) const {
+    double sum = 0;
+    for (const Segment& s : d_.train) {
+      const auto& z = d_.records[s.record].z;
+      const auto& sim = fm.evaluation.simulated[s.record].z;
+      double mean = 0, e = 0, v = 0;
+      for (std::size_t i = s.begin; i < s.end; ++i) mean += z[i];
+      mean /= double(std::max<std::size_t>(1, s.end - s.begin));
+      for (std::size_t i = s.begin; i < s.end; ++i) e += std::pow(sim[i] - z[i], 2), v += std::pow(z[i] - mean, 2);
+      sum += v > 0 ? e / v : 1.0;
+    }
+    return 100 * std::sqrt(sum / double(std::max<std::size_t>(1, d_.train.size())));
   }
   /// Trying harder: every start fitted on short windows first (an eighth, a quarter, half
   /// of the fit window), growing, so a start far off cannot lose track of a long record.
@@ -517,7 +547,7 @@ class IdentificationLoop {
         short_fit(m, shortened(fit_segments_, fraction, 0.5), pinned_, so);
       }
       const double cost = output_error_cost(m, d_, screen_segments_, so);
-      out_.starts.push_back({name + ", growing windows", 100 * std::sqrt(cost / double(screen_segments_.size())), false});
+      out_.starts.push_back({name + ", growing windows", std::numeric_limits<double>::quiet_NaN(), short_window_nrmse(cost), false});
       if (cost < best_cost) best_cost = cost, best = m, chosen = out_.starts.size() - 1;
     }
     return {refit(best, pinned_, o_.output_error.threads), chosen};
@@ -573,20 +603,25 @@ class IdentificationLoop {
     add.step.equation_error_reduction_percent = base_cost > 0 ? 100 * (1.0 - f.cost / base_cost) : 0.0;
     add.step.residual_correlation = detail::correlation(force_residual(current.model, ee_), law_force_column(ee_best, c, ee_));
     const auto starts = candidate_starts(c, current.model, m, ee_best, add.pinned, shapes, threads);
-    const std::size_t full_fits = shapes.empty() ? 1 : std::size_t(std::max(1, o_.starts_per_candidate));
-    std::string failure;
-    for (std::size_t s = 0; s < starts.size() && std::size_t(add.step.starts) < full_fits; ++s) {
+    // Short fits (to convergence on the short window) from the best distinct starts pick the
+    // start of the one full fit: near its optimum already, the full fit needs few iterations.
+    const OutputErrorOptions so = short_options(o_.screen_iterations, threads);
+    double best_cost = std::numeric_limits<double>::infinity();
+    Model best = starts.front().model;
+    for (std::size_t s = 0; s < starts.size() && int(s) < std::max(1, o_.starts_per_candidate); ++s) {
       Model sm = starts[s].model;
-      const double cost = short_fit(sm, screen_segments_, add.pinned, short_options(o_.screen_iterations, threads));
-      if (s == 0) add.step.screen_reduction_percent = screen_base > 0 ? 100 * (1.0 - cost / screen_base) : 0.0;
-      say("round " + std::to_string(round) + ": " + add.step.law + " full fit from start " + std::to_string(s + 1));
-      try {
-        FittedModel<Model> fm = refit(sm, add.pinned, threads, false);
-        ++add.step.starts;
-        if (!add.fitted || fm.train_cost < add.fit.train_cost) add.fit = std::move(fm), add.fitted = true;
-      } catch (const IntegrationError& e) {
-        failure = e.what();
-      }
+      const double cost = short_fit(sm, screen_segments_, add.pinned, so);
+      ++add.step.starts;
+      if (s == 0 || cost < best_cost) best_cost = cost, best = sm;
+    }
+    add.step.screen_reduction_percent = screen_base > 0 ? 100 * (1.0 - best_cost / screen_base) : 0.0;
+    say("round " + std::to_string(round) + ": " + add.step.law + " full fit");
+    std::string failure;
+    try {
+      add.fit = refit(best, add.pinned, threads, false);
+      add.fitted = true;
+    } catch (const IntegrationError& e) {
+      failure = e.what();
     }
     std::vector<Trial> out;
     if (!add.fitted) {
@@ -727,7 +762,7 @@ class IdentificationLoop {
       Step& st = trials[k].step;
       if (!trials[k].fitted) continue;
       char buf[200];
-      std::snprintf(buf, sizeof buf, "held-out error %s, training BIC %+.1f, %d full fit(s)",
+      std::snprintf(buf, sizeof buf, "held-out error %s, training BIC %+.1f; full fit from the best of %d start(s)",
                     detail::percent(st.holdout_score / current.score_holdout() - 1.0).c_str(), st.delta_bic, st.starts);
       std::string what = st.action == "replace" ? "replaced " : "added: ";
       if (st.action == "replace") {
@@ -783,10 +818,11 @@ class IdentificationLoop {
     char r[1400];
     std::snprintf(r, sizeof r,
                   "the start model is the best of several starts (equation error, linear frequency response, linear ARX, mass prior) by a short "
-                  "output-error fit, fitted in full; it failed when its training NRMSE exceeds %.1f%% (it explains less "
-                  "than half the output variance), and then no effect is diagnosed. In each round every candidate is "
-                  "fitted in full by output error (from its best %d starts if it has a shape parameter), and, if it "
-                  "generalises active laws, also in their place; a trial is significant when its held-out error falls "
+                  "output-error fit, fitted in full (on growing windows when it explains less than half the output variance). The fit "
+                  "failed when the final model's training NRMSE exceeds %.1f%% both pooled and averaged over records "
+                  "(less than half the output variance explained): then its effects are not a diagnosis. In each round every candidate is "
+                  "fitted in full by output error (from the best of short fits from its %d best distinct starts), and, "
+                  "if it generalises active laws, also in their place; a trial is significant when its held-out error falls "
                   "by more than %.0f%% and the training BIC (n_eff ln cost + k ln n_eff, n_eff = residuals / "
                   "autocorrelation inflation) falls; the significant trial with the lowest BIC is kept; after every "
                   "round a law whose amplitudes are all within %.1f standard errors of zero is dropped unless the "

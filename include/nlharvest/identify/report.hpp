@@ -50,9 +50,10 @@ std::string summary(const Identification<Model>& id) {
   if (id.start_fit_failed) s << "START FIT FAILED: " << id.start_fit_failure << "\n\n";
   s << "NRMSE = 100 rms(z_sim - z) / rms(z - mean z), pooled over samples\n";
   for (const auto& n : id.notes) s << "note: " << n << "\n";
-  s << "\nstarts (short output-error fit, NRMSE rms over the training records' short windows):\n";
+  s << "\nstarts (NRMSE rms over the training records' short windows, as started -> after a short output-error fit):\n";
   for (const StartTrial& t : id.starts)
-    s << "  " << t.name << ": " << detail::num(t.short_fit_nrmse_percent, "%.3f") << "%" << (t.chosen ? "  <- chosen" : "") << "\n";
+    s << "  " << t.name << ": " << detail::num(t.initial_nrmse_percent, "%.3f") << "% -> "
+      << detail::num(t.short_fit_nrmse_percent, "%.3f") << "%" << (t.chosen ? "  <- chosen" : "") << "\n";
   s << "\nstart model: " << detail::errors_line(id.before.errors) << "\n" << detail::parameters_block(id.before.parameters);
   s << "  diagnosis of the start model:\n" << detail::diagnosis_block(id.diagnosis_before);
   int round = -1;
