@@ -1,38 +1,50 @@
 #!/usr/bin/env bash
-# Closing the loop on data with an undeclared effect: for each candidate effect,
-# the virtual rig records a base model (M z'' + c1 z' + fs sgn z' + k z = -m y'')
-# plus that effect, with sensor noise; nlh-identify starts from the base model,
-# which does not declare it. Prints one Markdown row per case from report.json.
+# Closing the loop on records with an undeclared effect, for several kinds of
+# excitation: for each case the virtual rig records a model (a base model plus
+# the planted effect) with sensor noise on every channel; nlh-identify starts
+# from the default start model (linear damping, Coulomb friction, linear
+# stiffness), which does not declare the effect, and gets no hint of the
+# excitation kind, the band, or (closed loop) the controller gains. Prints one
+# Markdown row per case from report.json.
 #   scripts/identify-demo.sh [OUT_DIR]      (needs a build in ${BUILD_DIR:-build})
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BIN=${BUILD_DIR:-build}/apps
 out=${1:-out/identify-demo}
 mkdir -p "$out"
-base=(--mass 2 --effective-mass 2.5 --c1 3 --fs 1 --stiffness 1974
-      --frequencies-hz 4,5,6 --amplitudes 0.002,0.004 --duration 10 --sample-rate 300)
-cases=("none|"
-       "cubic_stiffness k3=2e6|--k3 2e6"
-       "cubic_damping c3=20|--c3 20"
-       "quadratic_damping c2=20|--c2 20"
-       "force_offset f0=0.5|--offset 0.5"
-       "stribeck_friction fs_excess=1,vs=0.01|--stribeck 1,0.01"
-       "end_stops kc=4000,gap=0.008|--end-stops 4000,0.008")
-echo "| planted effect (true value) | effects added | recovered (± standard error) | held-out NRMSE before -> after [%] | unexplained residual | wall s |"
-echo "|---|---|---|---|---|---|"
+base="--mass 2 --effective-mass 2.5 --c1 3 --fs 1 --stiffness 1974 --sample-rate 300 --duration 10"
+stepped="--excitation stepped-sine --frequencies-hz 4,5,6 --amplitudes 0.002,0.004"
+multisine_force="--excitation multisine --drive force --band-hz 1,15 --amplitude 3 --records 4"
+random_base="--excitation random --drive base --band-hz 2,12 --amplitude 0.002 --records 4"
+chirp_force="--excitation chirp --drive force --band-hz 1,12 --amplitude 5 --records 3"
+closed="--mass 2 --effective-mass 2.5 --c1 3 --fs 1 --sample-rate 300 --duration 10 --excitation closed-loop \
+--band-hz 0.2,3 --amplitude 0.02 --kp 2000 --kd 40 --records 4"
+#  label | excitation | rig flags (base model, excitation, planted effect)
+cases=("none|multisine force|$base $multisine_force"
+       "cubic_stiffness k3=2e6|stepped sine base|$base $stepped --k3 2e6"
+       "cubic_stiffness k3=2e6|multisine force|$base $multisine_force --k3 2e6"
+       "cubic_stiffness k3=-2e6 (softening)|random base|$base $random_base --k3 -2e6"
+       "quadratic_damping c2=20|chirp force|$base $chirp_force --c2 20"
+       "asymmetric_damping c_a=1.5|random base|$base $random_base --c-asym 1.5"
+       "stribeck_friction fs_excess=1,vs=0.01|stepped sine base|$base $stepped --stribeck 1,0.01"
+       "force_offset f0=0.5|closed loop, gains not given|$closed --offset 0.5")
+echo "| planted effect (true value) | excitation | effects added | recovered (± standard error) | held-out NRMSE before -> after [%] | unexplained residual | wall s |"
+echo "|---|---|---|---|---|---|---|"
 seed=10
 for c in "${cases[@]}"; do
-  label=${c%%|*}; flags=${c#*|}; seed=$((seed + 1))
-  dir="$out/$(echo "${label%% *}" | tr -c 'a-z_\n' '_')"
+  IFS='|' read -r label kind flags <<<"$c"
+  seed=$((seed + 1))
+  dir="$out/case$seed"
   rm -rf "$dir"
   # shellcheck disable=SC2086
-  "$BIN/nlh-virtual-rig" --out "$dir/records" "${base[@]}" $flags --seed "$seed" >/dev/null
+  "$BIN/nlh-virtual-rig" --out "$dir/records" $flags --seed "$seed" >/dev/null
   t0=$(date +%s.%N)
-  "$BIN/nlh-identify" --data "$dir/records" --out "$dir/id" --no-plots >"$dir/summary.txt"
+  "$BIN/nlh-identify" --data "$dir/records" --out "$dir/id" --no-plots >"$dir/summary.txt" 2>"$dir/progress.txt"
   t1=$(date +%s.%N)
-  python3 - "$dir/id/report.json" "$label" "$t0" "$t1" <<'PY'
+  python3 - "$dir/id/report.json" "$label" "$kind" "$t0" "$t1" <<'PY'
 import json, sys
-r = json.load(open(sys.argv[1])); label = sys.argv[2]; secs = float(sys.argv[4]) - float(sys.argv[3])
+r = json.load(open(sys.argv[1])); label, kind = sys.argv[2], sys.argv[3]
+secs = float(sys.argv[5]) - float(sys.argv[4])
 added = r["effects_added"]
 errs = r.get("standard_errors_after", {})
 rec = []
@@ -41,7 +53,7 @@ for eff in added:
         if name.startswith(eff + "."):
             se = errs.get(name)
             rec.append(f"{name} = {value:.6g}" + (f" ± {se:.2g}" if se is not None else ""))
-print(f"| {label} | {', '.join(added) or 'none'} | {'; '.join(rec) or '-'} | "
+print(f"| {label} | {kind} | {', '.join(added) or 'none'} | {'; '.join(rec) or '-'} | "
       f"{r['error_before']['holdout']:.3g} -> {r['error_after']['holdout']:.3g} | "
       f"{str(r['unexplained_residual']).lower()} | {secs:.0f} |")
 PY

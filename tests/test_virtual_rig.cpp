@@ -7,6 +7,7 @@
 
 #include <nlharvest/nlharvest.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <complex>
 #include <cstdlib>
@@ -196,7 +197,9 @@ TEST_CASE("free decay: released at the given displacement, rings at the natural 
     CHECK(r0.z[0] == Approx(p.amplitude).margin(1e-5));
     CHECK(r1.z[0] == Approx(-p.amplitude).margin(1e-5));
     const double fn = std::sqrt(k_true / M_true) / (2 * pi);
-    CHECK(dominant_frequency(r0.z, p.sample_rate_hz) == Approx(fn).epsilon(0.03));
+    const auto power = power_spectrum(r0.z, 0, r0.size());
+    const auto peak = std::size_t(std::max_element(power.begin() + 1, power.end()) - power.begin());
+    CHECK(double(peak) * p.sample_rate_hz / double(r0.size()) == Approx(fn).epsilon(0.03));
     // no drive: the drive channels hold their sensor noise only
     const std::vector<double> zero(r0.size(), 0.0);
     const double sd = drive == Drive::force ? noise.force_N : noise.a_base_m_s2;
