@@ -24,6 +24,26 @@
 //     double dslip_dv(double z, double v, int direction) const;
 //     double stick_limit(int direction) const; // largest |force| it holds before slipping that way
 // Its tanh regularisation is derived from slip_force (see regularised_force).
+//
+// A law with internal states (friction with memory: Dahl, LuGre, Maxwell-slip)
+// is smooth and sets `static constexpr int state_count = N` (N > 0); with
+// `s` pointing at its N states it gives, instead of force(z, v):
+//     void rest_state(double* s) const;             // the states before any motion
+//     void state_derivative(double z, double v, const double* s, double* ds) const;
+//     void state_jacobian(double z, double v, const double* s,
+//                         double* d_dz, double* d_dv, double* d_ds) const;  // d_ds[i * N + j] = d ds_i / d s_j
+//     double force(double z, double v, const double* s) const;
+//     double dforce_dz(double z, double v, const double* s) const;
+//     double dforce_dv(double z, double v, const double* s) const;
+//     void dforce_ds(double z, double v, const double* s, double* df) const;
+//     double stored_energy(const double* s) const;  // J held in the states (bristle strain)
+//     void sliding_state(double z, double v, double* s) const;  // the states after long sliding at speed v
+// (sliding_state is what inverse dynamics sees: decimated samples carry no state
+// history, so there a law with memory acts as its steady-sliding limit.)
+// The states are displacement-like (a bristle deflection, m): the integrator
+// scales their tolerances, and the steady-state test their periodicity, like z.
+// The power the law absorbs is f v = dissipation + d(stored_energy)/dt; solvers
+// report the dissipation. Laws without states are untouched (state_count 0).
 #pragma once
 
 #include <cmath>
@@ -116,6 +136,45 @@ struct has_slip<L, std::void_t<decltype(std::declval<const L&>().slip_force(0.0,
                                decltype(std::declval<const L&>().stick_limit(1))>>
     : std::true_type {};
 
+template <class, class = void> struct state_count_of : std::integral_constant<int, 0> {};
+template <class L>
+struct state_count_of<L, std::void_t<decltype(L::state_count)>> : std::integral_constant<int, int(L::state_count)> {};
+
+// Probes of the state members, evaluated with null pointers in unevaluated context only.
+inline constexpr const double* cnull = nullptr;
+inline constexpr double* mnull = nullptr;
+template <class, class = void> struct has_rest_state : std::false_type {};
+template <class L>
+struct has_rest_state<L, std::void_t<decltype(std::declval<const L&>().rest_state(mnull))>> : std::true_type {};
+template <class, class = void> struct has_state_derivative : std::false_type {};
+template <class L>
+struct has_state_derivative<L, std::void_t<decltype(std::declval<const L&>().state_derivative(0.0, 0.0, cnull, mnull))>>
+    : std::true_type {};
+template <class, class = void> struct has_state_jacobian : std::false_type {};
+template <class L>
+struct has_state_jacobian<
+    L, std::void_t<decltype(std::declval<const L&>().state_jacobian(0.0, 0.0, cnull, mnull, mnull, mnull))>>
+    : std::true_type {};
+template <class, class = void> struct has_state_force : std::false_type {};
+template <class L>
+struct has_state_force<L, std::void_t<decltype(double(std::declval<const L&>().force(0.0, 0.0, cnull))),
+                                      decltype(double(std::declval<const L&>().dforce_dz(0.0, 0.0, cnull))),
+                                      decltype(double(std::declval<const L&>().dforce_dv(0.0, 0.0, cnull)))>>
+    : std::true_type {};
+template <class, class = void> struct has_dforce_ds : std::false_type {};
+template <class L>
+struct has_dforce_ds<L, std::void_t<decltype(std::declval<const L&>().dforce_ds(0.0, 0.0, cnull, mnull))>>
+    : std::true_type {};
+template <class, class = void> struct has_stored_energy : std::false_type {};
+template <class L>
+struct has_stored_energy<L, std::void_t<decltype(double(std::declval<const L&>().stored_energy(cnull)))>>
+    : std::true_type {};
+
+template <class, class = void> struct has_sliding_state : std::false_type {};
+template <class L>
+struct has_sliding_state<L, std::void_t<decltype(std::declval<const L&>().sliding_state(0.0, 0.0, mnull))>>
+    : std::true_type {};
+
 template <class, class = void> struct has_describing : std::false_type {};
 template <class L>
 struct has_describing<L, std::enable_if_t<std::is_same_v<
@@ -139,6 +198,11 @@ struct has_parameters<L, std::void_t<decltype(std::declval<L&>().parameters(Para
 
 template <class L>
 inline constexpr bool is_set_valued_v = detail::is_set_valued<L>::value;
+/// Number of internal states of a law (0 for laws without memory).
+template <class L>
+inline constexpr int state_count_v = detail::state_count_of<L>::value;
+template <class L>
+inline constexpr bool has_states_v = state_count_v<L> > 0;
 
 /// Checks the force-law concept in one place; each message says what is missing.
 template <class L>
@@ -153,7 +217,33 @@ constexpr bool check_force_law() {
   static_assert(detail::has_describing<L>::value,
                 "A force law needs `Describing describing(double Z, double w) const`, its first-harmonic "
                 "equivalent, for harmonic balance.");
-  if constexpr (is_set_valued_v<L>) {
+  if constexpr (has_states_v<L>) {
+    static_assert(!is_set_valued_v<L>,
+                  "A force law with internal states (state_count > 0) is smooth: its states carry the memory a "
+                  "set-valued law would need, so it must not set set_valued = true.");
+    static_assert(detail::has_rest_state<L>::value,
+                  "A force law with internal states needs `void rest_state(double* s) const`, the value of its "
+                  "states before any motion.");
+    static_assert(detail::has_state_derivative<L>::value,
+                  "A force law with internal states needs `void state_derivative(double z, double v, const double* s, "
+                  "double* ds) const`, the time derivative of its states.");
+    static_assert(detail::has_state_jacobian<L>::value,
+                  "A force law with internal states needs `void state_jacobian(double z, double v, const double* s, "
+                  "double* d_dz, double* d_dv, double* d_ds) const` (d_ds row-major N x N) for the implicit "
+                  "(BDF/Newton) integration of stiff pre-sliding.");
+    static_assert(detail::has_state_force<L>::value,
+                  "A force law with internal states needs force(z, v, s), dforce_dz(z, v, s) and dforce_dv(z, v, s), "
+                  "its force as a function of the motion and of its states.");
+    static_assert(detail::has_dforce_ds<L>::value,
+                  "A force law with internal states needs `void dforce_ds(double z, double v, const double* s, "
+                  "double* df) const`, the derivative of its force with respect to each state.");
+    static_assert(detail::has_stored_energy<L>::value,
+                  "A force law with internal states needs `double stored_energy(const double* s) const`, the energy "
+                  "its states hold, so the energy balance can separate dissipation from storage.");
+    static_assert(detail::has_sliding_state<L>::value,
+                  "A force law with internal states needs `void sliding_state(double z, double v, double* s) const`, "
+                  "its states after long sliding at speed v (what inverse dynamics uses).");
+  } else if constexpr (is_set_valued_v<L>) {
     static_assert(detail::has_slip<L>::value,
                   "A set-valued force law (set_valued = true) needs slip_force, dslip_dz, dslip_dv (z, v, "
                   "direction) and stick_limit(direction) for exact stick-slip integration.");
@@ -218,7 +308,11 @@ double regularised_dforce_dv(const L& law, double z, double v, double eps) {
 /// inverse-dynamics fits and plots, not by the integrator, which resolves v = 0 by events.
 template <class L>
 double exact_force(const L& law, double z, double v) {
-  if constexpr (is_set_valued_v<L>) {
+  if constexpr (has_states_v<L>) {  // no state history here: the steady-sliding force
+    double s[state_count_v<L>];
+    law.sliding_state(z, v, s);
+    return law.force(z, v, s);
+  } else if constexpr (is_set_valued_v<L>) {
     if (v > 0) return law.slip_force(z, v, +1);
     if (v < 0) return law.slip_force(z, v, -1);
     return 0.5 * (law.slip_force(z, 0.0, +1) + law.slip_force(z, 0.0, -1));

@@ -32,6 +32,29 @@ void for_each_law(X& x, F&& f) {
   }
 }
 
+namespace detail {
+template <class X> struct total_state_count : std::integral_constant<int, state_count_v<X>> {};
+template <class... L>
+struct total_state_count<Forces<L...>> : std::integral_constant<int, (0 + ... + total_state_count<L>::value)> {};
+}  // namespace detail
+/// Number of internal states of a law or a sum: the sum concatenates its laws' states in law order.
+template <class X>
+inline constexpr int total_state_count_v = detail::total_state_count<std::remove_const_t<X>>::value;
+
+/// Calls f(law, offset) for every law with internal states in `x`, where offset is the
+/// index of its first state in the concatenated states of `x` (laws in for_each_law order).
+template <class X, class F>
+void for_each_law_with_states(X& x, F&& f, int first = 0) {
+  int offset = first;
+  for_each_law(x, [&](auto& law) {
+    using L = std::decay_t<decltype(law)>;
+    if constexpr (has_states_v<L>) {
+      f(law, offset);
+      offset += state_count_v<L>;
+    }
+  });
+}
+
 /// Sum of the first-harmonic describing functions.
 template <class X>
 Describing describing(const X& x, double Z, double w) {

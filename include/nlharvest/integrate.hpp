@@ -12,6 +12,12 @@
 // the net force is within the stick limits, otherwise it reverses; while stuck
 // z and v are held and roots watch for breakaway. Every switch restarts CVODE
 // (CVodeReInit), since the multistep history does not survive a discontinuity.
+//
+// Laws with internal states (friction with memory) add their states after the
+// integrals (index LAW_STATES on): integrated with the motion, stiff pre-sliding
+// included, on the same Newton path with the analytic Jacobian. The energy
+// integrals stay int f v dt; the energy the states hold (state_energy()) is what
+// separates a law's dissipation from storage: dissipated = int f v dt - its change.
 #pragma once
 #include <algorithm>
 #include <array>
@@ -26,6 +32,7 @@ namespace nlh {
 
 enum StateIndex { Z_ = 0, V_ = 1, E_HARVESTED = 2, E_LOST = 3, E_STORED = 4, E_IN = 5, I_COS = 6, I_SIN = 7 };
 constexpr int state_size = 8;
+constexpr int LAW_STATES = state_size;  // index of the first law state (laws with memory)
 using State = std::array<double, state_size>;
 
 /// CVODE's linear multistep family: BDF (stiff problems, the default) or Adams-Moulton
@@ -60,13 +67,18 @@ struct IntegrationOptions {
 template <class Osc>
 class TimeIntegrator {
  public:
+  static constexpr int law_state_count = Osc::state_count;
+  static constexpr int size = state_size + law_state_count;
+  /// z, v, the integrals, then the laws' internal states.
+  using State = std::array<double, size>;
+
   /// Called at every velocity zero (an extremum of z) with (t, z).
   std::function<void(double, double)> on_extremum;
 
   TimeIntegrator(const Osc& osc, IntegrationOptions options = {})
       : problem_{&osc, FrictionPhase::smooth, options.friction.eps, 0.0},
         options_((options.validate(), options)),
-        cvode_(problem_, state_size, options_.rtol, tolerances(options_).data(),
+        cvode_(problem_, size, options_.rtol, tolerances(options_).data(),
                options_.method == Multistep::adams ? CV_ADAMS : CV_BDF) {
     if (options_.max_step > 0) cvode_.set_max_step(options_.max_step);
   }
@@ -83,15 +95,18 @@ class TimeIntegrator {
   /// Watch velocity zeros also in smooth phases (to locate extrema exactly).
   void track_extrema(bool on) { track_extrema_ = on; }
 
-  void reset(double t0, double z0, double v0) {
+  /// Start from (z0, v0), the laws' states at rest (or `law_states`, law_state_count values).
+  void reset(double t0, double z0, double v0, const double* law_states = nullptr) {
     State y{};
     y[Z_] = z0;
     y[V_] = v0;
-    restart(t0, y, initial_phase(t0, z0, v0));
+    if (law_states) std::copy(law_states, law_states + law_state_count, y.begin() + LAW_STATES);
+    else problem_.osc->rest_states(y.data() + LAW_STATES);
+    restart(t0, y, initial_phase(t0, y));
     stuck_time_ = 0.0;
   }
   /// Continue from a full state (keeps the integrals), e.g. after changing the oscillator.
-  void reset(double t0, const State& y) { restart(t0, y, initial_phase(t0, y[Z_], y[V_])); }
+  void reset(double t0, const State& y) { restart(t0, y, initial_phase(t0, y)); }
 
   /// Integrate to `t_out`, handling every event on the way; returns the state there.
   const State& advance_to(double t_out) {
@@ -115,6 +130,8 @@ class TimeIntegrator {
   long rhs_evaluations() const { return cvode_.rhs_evaluations(); }
   long steps() const { return cvode_.steps(); }
   long switches() const { return switches_; }
+  /// Energy held now in the laws' internal states, by power role (harvested, lost, stored).
+  std::array<double, 3> state_energy() const { return problem_.osc->state_energy(y_.data() + LAW_STATES); }
 
  private:
   struct Problem {
@@ -126,10 +143,13 @@ class TimeIntegrator {
     void rhs(double t, const double* y, double* yd) const {
       const double z = y[Z_], v = y[V_];
       const double c = std::cos(w_ref * t), s = std::sin(w_ref * t);
+      const double* ls = y + LAW_STATES;
       if (phase == FrictionPhase::stuck) {
-        for (int i = 0; i < state_size; ++i) yd[i] = 0.0;
+        for (int i = 0; i < size; ++i) yd[i] = 0.0;
+        osc->state_derivatives(z, 0.0, ls, yd + LAW_STATES);  // held mass: states may still relax
       } else {
-        const ForceSample f = osc->forces(z, v, phase, eps);
+        const ForceSample f = osc->forces_with_states(z, v, ls, phase, eps);
+        osc->state_derivatives(z, v, ls, yd + LAW_STATES);
         const double drive = osc->excitation.drive(t, z, v, osc->m);
         yd[Z_] = v;
         yd[V_] = (drive - f.total) / osc->M;
@@ -142,13 +162,14 @@ class TimeIntegrator {
       yd[I_SIN] = z * s;
     }
     void jacobian(double t, const double* y, double* J) const {
-      for (int i = 0; i < state_size * state_size; ++i) J[i] = 0.0;
-      auto at = [J](int row, int col) -> double& { return J[row + col * state_size]; };
+      for (int i = 0; i < size * size; ++i) J[i] = 0.0;
+      auto at = [J](int row, int col) -> double& { return J[row + col * size]; };
       const double z = y[Z_], v = y[V_];
       at(I_COS, Z_) = std::cos(w_ref * t);
       at(I_SIN, Z_) = std::sin(w_ref * t);
+      if constexpr (law_state_count > 0) law_state_jacobian(y, at);
       if (phase == FrictionPhase::stuck) return;
-      const ForceSample f = osc->forces(z, v, phase, eps);
+      const ForceSample f = osc->forces_with_states(z, v, y + LAW_STATES, phase, eps);
       const double drive = osc->excitation.drive(t, z, v, osc->m);
       const double dd_z = osc->excitation.ddrive_dz(t, z, v, osc->m);
       const double dd_v = osc->excitation.ddrive_dv(t, z, v, osc->m);
@@ -162,9 +183,35 @@ class TimeIntegrator {
       at(E_IN, Z_) = v * dd_z;
       at(E_IN, V_) = drive + v * dd_v;
     }
+    /// The law-state rows (d states'/d z, v, states) and the state columns of the
+    /// v and energy rows (the states act through the law forces).
+    template <class At>
+    void law_state_jacobian(const double* y, At& at) const {
+      const bool stuck = phase == FrictionPhase::stuck;
+      const double z = y[Z_], v = stuck ? 0.0 : y[V_];
+      osc->for_each_law_with_states([&](const auto& law, int offset) {
+        constexpr int n = state_count_v<std::decay_t<decltype(law)>>;
+        const double* s = y + LAW_STATES + offset;
+        double d_dz[n], d_dv[n], d_ds[n * n], df[n];
+        law.state_jacobian(z, v, s, d_dz, d_dv, d_ds);
+        const int row0 = LAW_STATES + offset;
+        for (int i = 0; i < n; ++i) {
+          for (int j = 0; j < n; ++j) at(row0 + i, row0 + j) = d_ds[i * n + j];
+          if (stuck) continue;  // z and v are held: their columns do not move
+          at(row0 + i, Z_) = d_dz[i];
+          at(row0 + i, V_) = d_dv[i];
+        }
+        if (stuck) return;
+        law.dforce_ds(z, v, s, df);
+        for (int j = 0; j < n; ++j) {
+          at(V_, row0 + j) = -df[j] / osc->M;
+          at(E_HARVESTED + int(law.power), row0 + j) = v * df[j];
+        }
+      });
+    }
     void roots(double t, const double* y, double* g) const {
       if (phase == FrictionPhase::stuck) {
-        const double net = osc->force_at_rest(t, y[Z_]);
+        const double net = osc->force_at_rest(t, y[Z_], y + LAW_STATES);
         g[0] = net - osc->stick_limit(+1);
         g[1] = net + osc->stick_limit(-1);
       } else {
@@ -173,24 +220,25 @@ class TimeIntegrator {
     }
   };
 
-  static std::array<double, state_size> tolerances(const IntegrationOptions& o) {
-    std::array<double, state_size> a;
+  static std::array<double, size> tolerances(const IntegrationOptions& o) {
+    std::array<double, size> a;
     a[Z_] = o.rtol * o.z_scale;
     a[V_] = o.rtol * o.v_scale;
     for (int i = E_HARVESTED; i <= E_IN; ++i) a[i] = o.rtol * o.e_scale;
     a[I_COS] = a[I_SIN] = o.rtol * o.z_scale * 1e-2;
+    for (int i = LAW_STATES; i < size; ++i) a[i] = o.rtol * o.z_scale;  // states are displacement-like
     return a;
   }
 
-  FrictionPhase initial_phase(double t, double z, double v) const {
+  FrictionPhase initial_phase(double t, const State& y) const {
     if (!Osc::has_friction) return FrictionPhase::smooth;
     if (options_.friction.kind == FrictionTreatment::regularised) return FrictionPhase::smooth;
-    if (v > 0) return FrictionPhase::slip_positive;
-    if (v < 0) return FrictionPhase::slip_negative;
-    return phase_at_rest(t, z);
+    if (y[V_] > 0) return FrictionPhase::slip_positive;
+    if (y[V_] < 0) return FrictionPhase::slip_negative;
+    return phase_at_rest(t, y);
   }
-  FrictionPhase phase_at_rest(double t, double z) const {
-    const double net = problem_.osc->force_at_rest(t, z);
+  FrictionPhase phase_at_rest(double t, const State& y) const {
+    const double net = problem_.osc->force_at_rest(t, y[Z_], y.data() + LAW_STATES);
     if (net > problem_.osc->stick_limit(+1)) return FrictionPhase::slip_positive;
     if (net < -problem_.osc->stick_limit(-1)) return FrictionPhase::slip_negative;
     return FrictionPhase::stuck;
@@ -249,7 +297,7 @@ class TimeIntegrator {
     }
     if (on_extremum) on_extremum(t_, y_[Z_]);
     y_[V_] = 0.0;
-    FrictionPhase next = phase_at_rest(t_, y_[Z_]);
+    FrictionPhase next = phase_at_rest(t_, y_);
     if (next == old) next = FrictionPhase::stuck;  // grazing the limit in the old direction
     restart(t_, y_, next);
   }

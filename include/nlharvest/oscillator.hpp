@@ -3,6 +3,8 @@
 // readability only (any law may sit in either). Solvers are free functions
 // over an oscillator.
 #pragma once
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 
@@ -39,6 +41,8 @@ class Oscillator {
   using stiffness_type = Stiffness;
   using excitation_type = Excitation;
   static constexpr bool has_friction = any_set_valued_v<Damping> || any_set_valued_v<Stiffness>;
+  /// Internal states of the laws (friction with memory), damping's first.
+  static constexpr int state_count = total_state_count_v<Damping> + total_state_count_v<Stiffness>;
 
   double m;   // kg, mass the base accelerates
   double M;   // kg, effective (moving) mass
@@ -67,12 +71,27 @@ class Oscillator {
 
   /// Law forces at (z, v) for the given friction phase; in `stuck` set-valued
   /// laws contribute nothing here (their reaction is whatever holds the mass).
+  /// Only for oscillators without internal states (see forces_with_states).
   ForceSample forces(double z, double v, FrictionPhase phase, double eps) const {
-    ForceSample s;
+    static_assert(state_count == 0,
+                  "this solver evaluates the laws without internal states; a law with memory (Dahl, LuGre, "
+                  "Maxwell-slip) needs a solver that carries its states (time integration, steady_state)");
+    return forces_with_states(z, v, nullptr, phase, eps);
+  }
+  /// The same with the laws' internal states `s` (state_count values, concatenated in law order).
+  ForceSample forces_with_states(double z, double v, const double* s, FrictionPhase phase, double eps) const {
+    ForceSample out;
+    int offset = 0;
     for_each_law([&](const auto& law) {
       using L = std::decay_t<decltype(law)>;
       double f, fz, fv;
-      if constexpr (is_set_valued_v<L>) {
+      if constexpr (has_states_v<L>) {
+        const double* ls = s + offset;
+        offset += state_count_v<L>;
+        f = law.force(z, v, ls);
+        fz = law.dforce_dz(z, v, ls);
+        fv = law.dforce_dv(z, v, ls);
+      } else if constexpr (is_set_valued_v<L>) {
         if (phase == FrictionPhase::stuck) return;
         if (phase == FrictionPhase::smooth) {
           f = regularised_force(law, z, v, eps);
@@ -90,10 +109,30 @@ class Oscillator {
         fv = law.dforce_dv(z, v);
       }
       const int r = int(law.power);
-      s.total += f; s.dz += fz; s.dv += fv;
-      s.role[r] += f; s.role_dz[r] += fz; s.role_dv[r] += fv;
+      out.total += f; out.dz += fz; out.dv += fv;
+      out.role[r] += f; out.role_dz[r] += fz; out.role_dv[r] += fv;
     });
-    return s;
+    return out;
+  }
+
+  /// Calls f(law, offset) for every law with internal states; offset indexes its first state.
+  template <class F> void for_each_law_with_states(F&& f) const {
+    nlh::for_each_law_with_states(damping, f, 0);
+    nlh::for_each_law_with_states(stiffness, f, total_state_count_v<Damping>);
+  }
+  /// The laws' states before any motion.
+  void rest_states(double* s) const {
+    for_each_law_with_states([&](const auto& law, int offset) { law.rest_state(s + offset); });
+  }
+  /// Time derivative of the laws' states at (z, v, s).
+  void state_derivatives(double z, double v, const double* s, double* ds) const {
+    for_each_law_with_states([&](const auto& law, int offset) { law.state_derivative(z, v, s + offset, ds + offset); });
+  }
+  /// Energy held in the laws' states, by power role (harvested, lost, stored).
+  std::array<double, 3> state_energy(const double* s) const {
+    std::array<double, 3> e{0.0, 0.0, 0.0};
+    for_each_law_with_states([&](const auto& law, int offset) { e[int(law.power)] += law.stored_energy(s + offset); });
+    return e;
   }
 
   /// Sum of the stick limits of the set-valued laws in a direction (+1 / -1).
@@ -105,9 +144,12 @@ class Oscillator {
     return limit;
   }
 
-  /// Net force on a mass held at rest at z: drive minus the smooth law forces at v = 0.
-  double force_at_rest(double t, double z) const {
-    return excitation.drive(t, z, 0.0, m) - forces(z, 0.0, FrictionPhase::stuck, 0.0).total;
+  /// Net force on a mass held at rest at z: drive minus the smooth law forces at v = 0
+  /// (with the laws' internal states s, if any).
+  double force_at_rest(double t, double z, const double* s = nullptr) const {
+    std::array<double, std::max(state_count, 1)> rest{};
+    if (state_count > 0 && s == nullptr) rest_states(rest.data()), s = rest.data();
+    return excitation.drive(t, z, 0.0, m) - forces_with_states(z, 0.0, s, FrictionPhase::stuck, 0.0).total;
   }
 
  private:

@@ -11,6 +11,7 @@
 // the periodic orbit; the reported result always comes from a plain period that
 // met the tolerance, so shooting only saves time.
 #pragma once
+#include <array>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -18,6 +19,7 @@
 
 #include "harmonic_balance/first_harmonic.hpp"
 #include "integrate.hpp"
+#include "law_states.hpp"
 
 namespace nlh {
 
@@ -58,6 +60,8 @@ struct SteadyStateError : std::runtime_error {
 
 template <class Osc>
 class SteadyStateSolver {
+  using State = typename TimeIntegrator<Osc>::State;
+
   static_assert(std::is_same_v<typename Osc::excitation_type, HarmonicBase>,
                 "steady_state needs a harmonic excitation (HarmonicBase): a periodic steady state is defined by "
                 "its period. Use simulate() for sampled excitations.");
@@ -109,10 +113,10 @@ class SteadyStateSolver {
       ++plain;
       const double Z = 0.5 * (z_max_ - z_min_);
       const double ref = std::max(Z, scale * 1e-6);
-      // The state at the period boundary determines the orbit of this 2-D
-      // periodically forced system, so its repetition is the periodicity test.
-      const double F[2] = {end[Z_] - start[Z_], end[V_] - start[V_]};
-      const double residual = std::max(std::abs(F[0]) / ref, std::abs(F[1]) / (ref * w));
+      // The state at the period boundary (z, v and the laws' internal states)
+      // determines the orbit of this periodically forced system, so its
+      // repetition is the periodicity test.
+      const double residual = boundary_residual(start, end, ref, w);
       const double t_start = t0;
       t0 += T;
       if (residual <= settle_tol) {
@@ -132,29 +136,10 @@ class SteadyStateSolver {
       if (shots > 0 && residual > 0.5 * last_residual) ++failed_shots;  // Newton is not contracting here
       last_residual = residual;
       if (options_.shooting_after > 0 && plain >= options_.shooting_after && failed_shots < 2 && shots < 20) {
-        // Newton step on the period map x -> P(x): the period just integrated is P(start);
-        // two more from perturbed starts give the monodromy by finite differences.
         ++shots;
-        const double x[2] = {start[Z_], start[V_]};
-        double J[2][2];
-        for (int j = 0; j < 2; ++j) {
-          double xp[2] = {x[0], x[1]};
-          const double h = 1e-6 * (j == 0 ? ref : ref * w);
-          xp[j] += h;
-          double Pp[2];
-          period_map(t_start, T, xp, Pp);
-          ++out.periods;
-          J[0][j] = (Pp[0] - end[Z_]) / h - (j == 0);
-          J[1][j] = (Pp[1] - end[V_]) / h - (j == 1);
-        }
-        const double det = J[0][0] * J[1][1] - J[0][1] * J[1][0];
-        double zn = end[Z_], vn = end[V_];  // fallback: the plain iterate
-        if (std::isfinite(det) && std::abs(det) > 1e-14) {
-          const double zs = x[0] - (J[1][1] * F[0] - J[0][1] * F[1]) / det;
-          const double vs = x[1] - (-J[1][0] * F[0] + J[0][0] * F[1]) / det;
-          if (std::isfinite(zs) && std::isfinite(vs) && std::abs(zs - x[0]) < 10 * ref) zn = zs, vn = vs;
-        }
-        integrator_.reset(t0, zn, vn);  // the forcing is T-periodic: restart at this boundary
+        out.periods += dimension;
+        const Boundary next = shooting_step(t_start, T, start, end, ref, w);
+        integrator_.reset(t0, next[0], next[1], next.data() + 2);  // the forcing is T-periodic: restart here
         plain = options_.shooting_after - 1;  // shoot again after one period if still not settled
       }
     }
@@ -168,17 +153,57 @@ class SteadyStateSolver {
   void begin_period(double z) { z_min_ = z_max_ = z; }
   void note(double z) { z_min_ = std::min(z_min_, z); z_max_ = std::max(z_max_, z); }
 
-  void period_map(double t0, double T, const double x[2], double Px[2]) {
-    integrator_.reset(t0, x[0], x[1]);
-    const State& y = integrator_.advance_to(t0 + T);
-    Px[0] = y[Z_];
-    Px[1] = y[V_];
+  // The boundary state: z, v and the laws' internal states (displacement-like).
+  static constexpr int dimension = 2 + Osc::state_count;
+  using Boundary = std::array<double, dimension>;
+  static Boundary boundary(const State& y) {
+    Boundary x;
+    x[0] = y[Z_];
+    x[1] = y[V_];
+    for (int i = 2; i < dimension; ++i) x[i] = y[LAW_STATES + i - 2];
+    return x;
+  }
+  /// Largest change of the boundary state over a period, relative to the amplitude (v: amplitude w).
+  static double boundary_residual(const State& start, const State& end, double ref, double w) {
+    const Boundary a = boundary(start), b = boundary(end);
+    double r = 0.0;
+    for (int i = 0; i < dimension; ++i) r = std::max(r, std::abs(b[i] - a[i]) / (i == 1 ? ref * w : ref));
+    return r;
+  }
+  Boundary period_map(double t0, double T, const Boundary& x) {
+    integrator_.reset(t0, x[0], x[1], x.data() + 2);
+    return boundary(integrator_.advance_to(t0 + T));
+  }
+  /// Newton step on the period map x -> P(x): the period just integrated is P(start);
+  /// one more from each perturbed component gives the monodromy by finite differences.
+  /// Falls back to the plain iterate when the step is singular or implausibly long.
+  Boundary shooting_step(double t_start, double T, const State& start, const State& end, double ref, double w) {
+    const Boundary x = boundary(start), P = boundary(end);
+    std::array<double, dimension * dimension> A;
+    Boundary step;
+    for (int j = 0; j < dimension; ++j) {
+      Boundary xp = x;
+      const double h = 1e-6 * (j == 1 ? ref * w : ref);
+      xp[j] += h;
+      const Boundary Pp = period_map(t_start, T, xp);
+      for (int i = 0; i < dimension; ++i) A[i * dimension + j] = (Pp[i] - P[i]) / h - (i == j);
+    }
+    for (int i = 0; i < dimension; ++i) step[i] = -(P[i] - x[i]);
+    if (!detail::solve_linear_system(dimension, A.data(), step.data())) return P;
+    Boundary next;
+    for (int i = 0; i < dimension; ++i) {
+      next[i] = x[i] + step[i];
+      if (!std::isfinite(next[i])) return P;
+    }
+    if (std::abs(step[0]) >= 10 * ref) return P;
+    return next;
   }
 
   SteadyState finish(SteadyState out, const State& start, const State& end, double t0, double T,
                      double stuck_before, double phi) {
     // One settled period is in hand; average over more if asked.
     State s = start, e = end;
+    const std::array<double, 3> e_states_start = osc_->state_energy(start.data() + LAW_STATES);
     double zmin = z_min_, zmax = z_max_;
     double stuck0 = stuck_before;
     const int K = options_.average_periods;
@@ -191,6 +216,9 @@ class SteadyStateSolver {
       ++out.periods;
     }
     const double span = K * T;
+    // Dissipation of laws with memory: int f v dt minus the change of their stored energy
+    // (zero on an exactly periodic orbit; what is left is the integration's error).
+    const std::array<double, 3> e_states_end = integrator_.state_energy();
     out.Z = 0.5 * (zmax - zmin);
     out.z_mean = 0.5 * (zmax + zmin);
     const double a1 = 2.0 / span * (e[I_COS] - s[I_COS]);
@@ -198,8 +226,8 @@ class SteadyStateSolver {
     out.Z1 = std::hypot(a1, b1);
     out.phase1 = std::remainder(std::atan2(-a1, b1) - phi, 2.0 * pi);
     out.stick_fraction = (integrator_.stuck_time() - stuck0) / span;
-    out.P_harvest = (e[E_HARVESTED] - s[E_HARVESTED]) / span;
-    out.P_loss = (e[E_LOST] - s[E_LOST]) / span;
+    out.P_harvest = (e[E_HARVESTED] - s[E_HARVESTED] - (e_states_end[0] - e_states_start[0])) / span;
+    out.P_loss = (e[E_LOST] - s[E_LOST] - (e_states_end[1] - e_states_start[1])) / span;
     out.P_in = (e[E_IN] - s[E_IN]) / span;
     out.energy_imbalance = out.P_in > 0 ? std::abs(out.P_in - out.P_harvest - out.P_loss) / out.P_in : 0.0;
     out.rhs_evaluations = integrator_.rhs_evaluations();

@@ -16,24 +16,35 @@
 #include "../forces/coulomb_friction.hpp"
 #include "../forces/cubic_spring.hpp"
 #include "../forces/cubic_viscous.hpp"
+#include "../forces/dahl_friction.hpp"
 #include "../forces/end_stops.hpp"
 #include "../forces/force_offset.hpp"
 #include "../forces/linear_spring.hpp"
 #include "../forces/linear_viscous.hpp"
+#include "../forces/lugre_friction.hpp"
+#include "../forces/maxwell_slip_friction.hpp"
 #include "../forces/quadratic_viscous.hpp"
 #include "../forces/stribeck_friction.hpp"
 #include "record.hpp"
 
 namespace nlh {
 
+namespace detail {
+/// Forwards the optional `replaces` list of a law (the laws it generalises).
+template <class L, class = void> struct ReplacesOf {};
+template <class L> struct ReplacesOf<L, std::void_t<decltype(L::replaces)>> {
+  static constexpr auto replaces = L::replaces;
+};
+}  // namespace detail
+
 /// A law that can be switched off: when inactive it contributes no force, no
 /// stick limit and no describing function, whatever its parameters are, so an
 /// inactive candidate is exactly absent from the simulated model.
-template <class L, bool SetValued = is_set_valued_v<L>>
+template <class L, bool SetValued = is_set_valued_v<L>, bool HasStates = has_states_v<L>>
 struct Switchable;
 
 template <class L>
-struct Switchable<L, false> {
+struct Switchable<L, false, false> : detail::ReplacesOf<L> {
   static constexpr std::string_view name = L::name;
   L law{};
   bool active = true;
@@ -47,7 +58,7 @@ struct Switchable<L, false> {
 };
 
 template <class L>
-struct Switchable<L, true> {
+struct Switchable<L, true, false> : detail::ReplacesOf<L> {
   static constexpr std::string_view name = L::name;
   static constexpr bool set_valued = true;
   L law{};
@@ -59,6 +70,42 @@ struct Switchable<L, true> {
   double dslip_dz(double z, double v, int d) const { return active ? law.dslip_dz(z, v, d) : 0.0; }
   double dslip_dv(double z, double v, int d) const { return active ? law.dslip_dv(z, v, d) : 0.0; }
   double stick_limit(int d) const { return active ? law.stick_limit(d) : 0.0; }
+  Describing describing(double Z, double w) const { return active ? law.describing(Z, w) : Describing{}; }
+};
+
+/// A law with internal states behind a switch: inactive, it exerts no force and
+/// its states are held at rest (zero derivative from the rest state).
+template <class L>
+struct Switchable<L, false, true> : detail::ReplacesOf<L> {
+  static constexpr std::string_view name = L::name;
+  static constexpr int state_count = L::state_count;
+  L law{};
+  bool active = true;
+  Power power = L{}.power;
+
+  template <class V> void parameters(V&& visit) { law.parameters(visit); }
+  void rest_state(double* s) const { law.rest_state(s); }
+  void state_derivative(double z, double v, const double* s, double* ds) const {
+    if (active) return law.state_derivative(z, v, s, ds);
+    for (int i = 0; i < state_count; ++i) ds[i] = 0.0;
+  }
+  void state_jacobian(double z, double v, const double* s, double* d_dz, double* d_dv, double* d_ds) const {
+    if (active) return law.state_jacobian(z, v, s, d_dz, d_dv, d_ds);
+    for (int i = 0; i < state_count; ++i) d_dz[i] = d_dv[i] = 0.0;
+    for (int i = 0; i < state_count * state_count; ++i) d_ds[i] = 0.0;
+  }
+  double force(double z, double v, const double* s) const { return active ? law.force(z, v, s) : 0.0; }
+  double dforce_dz(double z, double v, const double* s) const { return active ? law.dforce_dz(z, v, s) : 0.0; }
+  double dforce_dv(double z, double v, const double* s) const { return active ? law.dforce_dv(z, v, s) : 0.0; }
+  void dforce_ds(double z, double v, const double* s, double* df) const {
+    if (active) return law.dforce_ds(z, v, s, df);
+    for (int i = 0; i < state_count; ++i) df[i] = 0.0;
+  }
+  double stored_energy(const double* s) const { return active ? law.stored_energy(s) : 0.0; }
+  void sliding_state(double z, double v, double* s) const {
+    if (active) return law.sliding_state(z, v, s);
+    law.rest_state(s);
+  }
   Describing describing(double Z, double w) const { return active ? law.describing(Z, w) : Describing{}; }
 };
 
@@ -194,7 +241,11 @@ class IdentifiedModel {
 /// Extra laws are appended: DefaultModel<MyLaw> identifies MyLaw as a candidate too.
 template <class... Extra>
 using DefaultModel = IdentifiedModel<LinearViscous, CoulombFriction, LinearSpring, CubicSpring, CubicViscous,
-                                     QuadraticViscous, StribeckFriction, ForceOffset, EndStops, Extra...>;
+                                     QuadraticViscous, StribeckFriction, ForceOffset, EndStops,
+                                     DahlFriction,
+                                     LuGreFriction,
+                                     MaxwellSlipFriction<>,
+                                     Extra...>;
 
 /// The default starting model: inertia + linear viscous + Coulomb + linear stiffness.
 inline std::vector<std::string> default_start_laws() {

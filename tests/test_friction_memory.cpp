@@ -1,0 +1,154 @@
+// Friction with memory (Dahl, LuGre, Maxwell-slip): force laws with internal
+// states, checked against known answers through time integration, steady state,
+// the energy balance and identification.
+#include <catch2/catch.hpp>
+
+#include <nlharvest/nlharvest.hpp>
+
+#include <cmath>
+#include <vector>
+
+using namespace nlh;
+
+namespace {
+static_assert(check_force_law<DahlFriction>());
+static_assert(check_force_law<LuGreFriction>());
+static_assert(check_force_law<MaxwellSlipFriction<>>());
+static_assert(check_force_law<Switchable<DahlFriction>>());
+static_assert(check_force_law<Switchable<MaxwellSlipFriction<3>>>());
+static_assert(total_state_count_v<Forces<LinearViscous, DahlFriction, Forces<MaxwellSlipFriction<4>, LuGreFriction>>> ==
+              6);
+static_assert(state_count_v<LinearSpring> == 0 && state_count_v<CoulombFriction> == 0);
+
+// Dahl under monotone motion in direction s from (z0, F0): the closed form.
+double dahl_closed_form(double fc, double z_ps, double F0, double z0, double z, double s) {
+  return fc * s * (1.0 - (1.0 - F0 * s / fc) * std::exp(-std::abs(z - z0) / z_ps));
+}
+
+constexpr double m1 = 1.0, wn = 2.0 * pi, k1 = m1 * wn * wn;
+
+template <class Osc>
+SteadyState settle(const Osc& osc, double rtol = 1e-10) {
+  SteadyStateOptions o;
+  o.integration.rtol = rtol;
+  o.settle_tol = 1e-9;
+  return steady_state(osc, o);
+}
+
+// Every analytic derivative of a law with states against central differences at (z, v, s).
+template <class L>
+void check_derivatives(const L& law, double z, double v, std::vector<double> s) {
+  constexpr int n = state_count_v<L>;
+  double d_dz[n], d_dv[n], d_ds[n * n], df[n];
+  law.state_jacobian(z, v, s.data(), d_dz, d_dv, d_ds);
+  law.dforce_ds(z, v, s.data(), df);
+  auto rate = [&](double zz, double vv, const std::vector<double>& ss, int i) {
+    double ds[n];
+    law.state_derivative(zz, vv, ss.data(), ds);
+    return ds[i];
+  };
+  const double hv = 1e-7 * std::abs(v), hz = 1e-9;
+  for (int i = 0; i < n; ++i) {
+    const double scale = std::abs(v) + 1e-12;
+    CHECK(std::abs((rate(z + hz, v, s, i) - rate(z - hz, v, s, i)) / (2 * hz) - d_dz[i]) <= 1e-6 * scale / hz);
+    CHECK(std::abs((rate(z, v + hv, s, i) - rate(z, v - hv, s, i)) / (2 * hv) - d_dv[i]) <= 1e-5);
+    for (int j = 0; j < n; ++j) {
+      auto sp = s, sm = s;
+      const double hs = 1e-7 * std::abs(s[std::size_t(j)]);
+      sp[std::size_t(j)] += hs;
+      sm[std::size_t(j)] -= hs;
+      CHECK(std::abs((rate(z, v, sp, i) - rate(z, v, sm, i)) / (2 * hs) - d_ds[i * n + j]) <= 1e-5 * scale / std::abs(s[std::size_t(j)]));
+      if (i == 0) {
+        const double fd = (law.force(z, v, sp.data()) - law.force(z, v, sm.data())) / (2 * hs);
+        CHECK(std::abs(fd - df[j]) <= 1e-6 * std::abs(df[j]) + 1e-9);
+      }
+    }
+  }
+  const double fv = (law.force(z, v + hv, s.data()) - law.force(z, v - hv, s.data())) / (2 * hv);
+  CHECK(std::abs(fv - law.dforce_dv(z, v, s.data())) <= 1e-5 * (std::abs(fv) + 1.0));
+}
+}  // namespace
+
+TEST_CASE("laws with memory: analytic Jacobians equal finite differences") {
+  const DahlFriction dahl{2.0, 1e-3};
+  const LuGreFriction lugre{1.0, 0.5, 0.01, 2e-4, 30.0};
+  const MaxwellSlipFriction<4> maxwell{3.0, 2e-3};
+  for (double v : {0.013, -0.021}) {
+    const double sg = v > 0 ? 1 : -1;
+    check_derivatives(dahl, 0.1, v, {0.4e-3 * sg});
+    check_derivatives(dahl, 0.1, v, {-0.4e-3 * sg});
+    check_derivatives(lugre, 0.0, v, {1.1e-4 * sg});
+    check_derivatives(maxwell, 0.0, v, {0.2e-3 * sg, -0.7e-3 * sg, 0.9e-3 * sg, 1.5e-3 * sg});
+  }
+}
+
+TEST_CASE("steady sliding: Dahl is Coulomb, LuGre the Stribeck curve, Maxwell-slip the total slide force") {
+  const DahlFriction dahl{2.0, 1e-3};
+  const LuGreFriction lugre{1.0, 0.5, 0.01, 2e-4, 30.0};
+  const StribeckFriction stribeck{1.0, 0.5, 0.01};
+  const MaxwellSlipFriction<4> maxwell{3.0, 2e-3};
+  for (double v : {-0.05, -0.004, 0.002, 0.03}) {
+    CHECK(exact_force(dahl, 0.0, v) == Approx(v > 0 ? 2.0 : -2.0).epsilon(1e-12));
+    CHECK(exact_force(lugre, 0.0, v) == Approx(exact_force(stribeck, 0.0, v)).epsilon(1e-12));
+    CHECK(exact_force(maxwell, 0.0, v) == Approx(v > 0 ? 3.0 : -3.0).epsilon(1e-12));
+    // the sliding state is a fixed point of the state equation
+    double s[4], ds[4];
+    maxwell.sliding_state(0.0, v, s);
+    maxwell.state_derivative(0.0, v, s, ds);
+    for (double d : ds) CHECK(std::abs(d) <= 1e-12 * std::abs(v));
+    lugre.sliding_state(0.0, v, s);
+    lugre.state_derivative(0.0, v, s, ds);
+    CHECK(std::abs(ds[0]) <= 1e-12 * std::abs(v));
+  }
+}
+
+TEST_CASE("Dahl in time integration follows the closed form on every branch of its hysteresis loop") {
+  const double fc = 0.5, z_ps = 2e-3, w = 1.2 * wn, Y = 6e-3;
+  const DahlFriction dahl{fc, z_ps};
+  Oscillator osc(m1, Forces(LinearViscous{0.2}, dahl), LinearSpring{k1}, HarmonicBase{Y, w, 0.0});
+  IntegrationOptions o;
+  o.rtol = 1e-10;
+  TimeIntegrator<decltype(osc)> integrator(osc, o);
+  integrator.set_reference_frequency(w);
+  integrator.track_extrema(true);
+  double z0 = 0.0, F0 = 0.0;  // the last reversal point (from rest at first)
+  int reversals = 0;
+  integrator.on_extremum = [&](double, double z) {
+    z0 = z;
+    F0 = dahl.force(z, 0.0, integrator.state().data() + LAW_STATES);
+    ++reversals;
+  };
+  integrator.reset(0.0, 0.0, 0.0);
+  double worst = 0.0, z_min = 0.0, z_max = 0.0;
+  const double T = 2 * pi / w;
+  for (int i = 1; i <= 4000; ++i) {
+    const auto& y = integrator.advance_to(8 * T * i / 4000.0);
+    if (y[V_] == 0.0) continue;
+    const double F = dahl.force(y[Z_], y[V_], y.data() + LAW_STATES);
+    const double exact = dahl_closed_form(fc, z_ps, F0, z0, y[Z_], y[V_] > 0 ? 1.0 : -1.0);
+    worst = std::max(worst, std::abs(F - exact) / fc);
+    if (i > 3000) z_min = std::min(z_min, y[Z_]), z_max = std::max(z_max, y[Z_]);
+  }
+  WARN("Dahl loop (Z = " << 0.5 * (z_max - z_min) << " m, z_ps = " << z_ps << " m, " << reversals
+                         << " reversals): worst |F - closed form| / fc = " << worst);
+  CHECK(reversals >= 14);
+  CHECK(0.5 * (z_max - z_min) < 3 * z_ps);  // a small-amplitude (pre-sliding) cycle, not saturated sliding
+  CHECK(worst < 1e-6);
+}
+
+TEST_CASE("Dahl describing function from its periodic states equals the closed-form loop") {
+  // Symmetric loop under z = Z cos: top force a fc with a = tanh(Z / z_ps); the energy per
+  // cycle is W = 2 fc (2 Z - (1 + a) z_ps (1 - exp(-2 Z / z_ps))) and c_eq = W / (pi w Z^2).
+  const double fc = 1.5, z_ps = 1e-3, w = 3.0;
+  double worst = 0.0;
+  for (double Z : {1e-4, 1e-3, 1e-2}) {
+    const double a = std::tanh(Z / z_ps);
+    const double W = 2 * fc * (2 * Z - (1 + a) * z_ps * (1 - std::exp(-2 * Z / z_ps)));
+    const Describing d = DahlFriction{fc, z_ps}.describing(Z, w);
+    const double rel = std::abs(d.damping - W / (pi * w * Z * Z)) / (W / (pi * w * Z * Z));
+    worst = std::max(worst, rel);
+    CHECK(std::abs(d.offset) < 1e-9 * fc);
+  }
+  WARN("Dahl describing damping vs closed form, Z / z_ps = 0.1, 1, 10: worst relative error " << worst);
+  CHECK(worst < 1e-4);
+}
