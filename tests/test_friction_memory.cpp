@@ -152,3 +152,130 @@ TEST_CASE("Dahl describing function from its periodic states equals the closed-f
   WARN("Dahl describing damping vs closed form, Z / z_ps = 0.1, 1, 10: worst relative error " << worst);
   CHECK(worst < 1e-4);
 }
+
+// The rate is half an order: at a reversal the velocity passes zero linearly, so the
+// travel z_ps over which the friction force turns round takes a time ~ sqrt(z_ps / acceleration),
+// and the amplitude error is of that order.
+TEST_CASE("Dahl tends to Coulomb friction as the pre-sliding distance shrinks, at half order") {
+  // Den Hartog's non-stop case (r = 1.8, F = 0.3 F0): exact stick-slip Coulomb is the limit.
+  const double w = 1.8 * wn, Y = 0.1, F = 0.3 * m1 * w * w * Y;
+  const SteadyState coulomb = settle(Oscillator(m1, CoulombFriction{F}, LinearSpring{k1}, HarmonicBase{Y, w, 0.0}));
+  std::vector<double> errors;
+  for (double ratio : {1e-2, 1e-3, 1e-4}) {
+    const Oscillator osc(m1, DahlFriction{F, ratio * coulomb.Z}, LinearSpring{k1}, HarmonicBase{Y, w, 0.0});
+    const SteadyState s = settle(osc, 1e-9);
+    errors.push_back(std::abs(s.Z - coulomb.Z) / coulomb.Z);
+    CHECK(s.energy_imbalance < 1e-6);
+  }
+  const double rate1 = std::log10(errors[0] / errors[1]), rate2 = std::log10(errors[1] / errors[2]);
+  WARN("Dahl -> Coulomb, z_ps / Z = 1e-2, 1e-3, 1e-4: relative error in Z " << errors[0] << ", " << errors[1] << ", "
+                                                                           << errors[2] << "; decades per decade "
+                                                                           << rate1 << ", " << rate2);
+  CHECK(rate1 > 0.4);
+  CHECK(rate1 < 0.6);
+  CHECK(rate2 > 0.4);
+  CHECK(rate2 < 0.6);
+  CHECK(errors[2] < 1e-2);
+}
+
+TEST_CASE("LuGre tends to Stribeck friction (with exact stick-slip) as the bristle deflection shrinks") {
+  const double w = 1.8 * wn, Y = 0.1, F0 = m1 * w * w * Y;
+  const StribeckFriction stribeck{0.2 * F0, 0.1 * F0, 0.05};
+  const SteadyState limit =
+      settle(Oscillator(m1, Forces(LinearViscous{0.5}, stribeck), LinearSpring{k1}, HarmonicBase{Y, w, 0.0}));
+  INFO("Stribeck limit: Z = " << limit.Z << " m, stick fraction " << limit.stick_fraction);
+  std::vector<double> errors;
+  for (double ratio : {1e-2, 1e-3, 1e-4}) {
+    const LuGreFriction lugre{stribeck.fc, stribeck.fs_excess, stribeck.vs, ratio * limit.Z, 0.0};
+    const Oscillator osc(m1, Forces(LinearViscous{0.5}, lugre), LinearSpring{k1}, HarmonicBase{Y, w, 0.0});
+    const SteadyState s = settle(osc, 1e-9);
+    errors.push_back(std::abs(s.Z - limit.Z) / limit.Z);
+    CHECK(s.energy_imbalance < 1e-6);
+  }
+  const double rate1 = std::log10(errors[0] / errors[1]), rate2 = std::log10(errors[1] / errors[2]);
+  WARN("LuGre -> Stribeck, z_ps / Z = 1e-2, 1e-3, 1e-4: relative error in Z " << errors[0] << ", " << errors[1]
+                                                                             << ", " << errors[2]
+                                                                             << "; decades per decade " << rate1
+                                                                             << ", " << rate2);
+  CHECK(rate1 > 0.3);
+  CHECK(rate2 > 0.3);
+  CHECK(errors[2] < 1e-2);
+}
+
+TEST_CASE("LuGre on a slow force ramp sticks (pre-slides), breaks away at the static level and drops to Coulomb") {
+  const double fc = 1.0, fs_excess = 0.5, fs = fc + fs_excess, z_ps = 1e-5, M = 1.0, rate = 0.1;  // N/s
+  LuGreFriction lugre{fc, fs_excess, 1e-3, z_ps, 0.0};
+  lugre.sigma1 = std::sqrt(lugre.sigma0() * M);  // bristle damping ratio 1/2
+  const double t_end = 20.0;
+  const Oscillator osc(M, Forces(lugre), LinearSpring{0.0}, SampledForce{SampledSignal({0.0, t_end}, {0.0, rate * t_end})});
+  IntegrationOptions o;
+  o.rtol = 1e-8;
+  o.z_scale = z_ps;
+  o.v_scale = 1e-3;
+  TimeIntegrator<decltype(osc)> integrator(osc, o);
+  integrator.reset(0.0, 0.0, 0.0);
+  double peak = 0.0, breakaway_force = -1.0, friction = 0.0, v = 0.0;
+  for (int i = 1; i <= 2000; ++i) {
+    const double t = t_end * i / 2000.0;
+    const auto& y = integrator.advance_to(t);
+    v = y[V_];
+    friction = lugre.force(y[Z_], v, y.data() + LAW_STATES);
+    peak = std::max(peak, friction);
+    if (rate * t <= 0.5 * fs) {  // sticking: the motion is the bristle deflection, below z_ps
+      CHECK(std::abs(y[Z_]) <= z_ps);
+      CHECK(std::abs(v) < 1e-2 * lugre.vs);
+    }
+    if (breakaway_force < 0 && v > lugre.vs) breakaway_force = rate * t;
+  }
+  WARN("LuGre ramp: breakaway at applied force " << breakaway_force << " N (static level " << fs << " N), peak friction "
+                                                  << peak << " N, friction at v = " << v << " m/s: " << friction << " N");
+  CHECK(breakaway_force > 0.95 * fs);
+  CHECK(breakaway_force < 1.05 * fs);
+  CHECK(peak > 0.95 * fs);
+  CHECK(peak < 1.01 * fs);
+  CHECK(v > 100 * lugre.vs);
+  CHECK(std::abs(friction - fc) < 1e-3 * fc);  // the Stribeck drop: sliding friction is back at fc
+}
+
+TEST_CASE("energy balance with internal states closes to 1e-6; dissipation never decreases") {
+  // Every law with memory, and exact stick-slip Coulomb friction in the same oscillator.
+  const double w = 0.8 * wn, Y = 0.04;
+  const Oscillator osc(m1,
+                       Forces(LinearViscous{0.3}, CoulombFriction{0.2}, DahlFriction{0.3, 1e-3},
+                              LuGreFriction{0.2, 0.1, 0.01, 5e-4, 0.0}, MaxwellSlipFriction<4>{0.3, 2e-3}),
+                       LinearSpring{k1}, HarmonicBase{Y, w, 0.0});
+  IntegrationOptions o;
+  o.rtol = 1e-10;
+  TimeIntegrator<decltype(osc)> integrator(osc, o);
+  integrator.set_reference_frequency(w);
+  integrator.reset(0.0, 0.0, 0.0);
+  const double T = 2 * pi / w;
+  double dissipated = 0.0, worst_drop = 0.0, worst_imbalance = 0.0, worst_spring = 0.0, e_in = 0.0;
+  for (int i = 1; i <= 1200; ++i) {
+    const auto& y = integrator.advance_to(6 * T * i / 1200.0);
+    const auto held = integrator.state_energy();  // bristle energy: all these laws are losses
+    CHECK(held[0] == 0.0);
+    CHECK(held[2] == 0.0);
+    const double now = y[E_LOST] - held[1];  // dissipated = int f v dt - change of the stored bristle energy
+    worst_drop = std::max(worst_drop, dissipated - now);
+    dissipated = now;
+    // independent pieces: kinetic and spring energy from the state, the rest integrated with the motion
+    const double kinetic = 0.5 * m1 * y[V_] * y[V_], spring = 0.5 * k1 * y[Z_] * y[Z_];
+    e_in = std::max(e_in, std::abs(y[E_IN]));
+    worst_spring = std::max(worst_spring, std::abs(y[E_STORED] - spring));
+    const double balance = y[E_IN] - kinetic - y[E_HARVESTED] - dissipated - held[1] - spring;
+    worst_imbalance = std::max(worst_imbalance, std::abs(balance));
+  }
+  worst_imbalance /= e_in;  // of the energy put in over the run
+  CHECK(worst_spring <= 1e-8 * e_in);  // the integrated spring energy is 1/2 k z^2
+  WARN("energy balance with Dahl, LuGre, Maxwell-slip and Coulomb over 6 periods from rest: worst |imbalance| / E_in = "
+       << worst_imbalance << ", largest fall of the dissipated energy " << worst_drop << " J (of " << dissipated
+       << " J); " << integrator.switches() << " stick-slip switches, stuck " << integrator.stuck_time() << " s");
+  CHECK(worst_imbalance < 1e-6);
+  CHECK(worst_drop <= 1e-9 * dissipated);
+  CHECK(integrator.stuck_time() > 0.0);  // exact stick-slip of the Coulomb law took part
+  const SteadyState s = settle(osc, 1e-9);
+  WARN("its steady state: Z = " << s.Z << " m, P_loss = " << s.P_loss << " W, energy imbalance " << s.energy_imbalance
+                                << ", stick fraction " << s.stick_fraction << ", " << s.periods << " periods");
+  CHECK(s.energy_imbalance < 1e-6);
+}
