@@ -35,6 +35,7 @@ int main(int argc, char** argv) {
   nlh::Noise noise;
   unsigned seed = 1;
   std::string out, frequencies = "1", amplitudes = "0.01", stribeck, end_stops, drive = "base";
+  std::string dahl, lugre, maxwell_slip;
   return nlh::app::run(
       argc, argv, "Virtual rig: stepped-sine records (t, z, a_base, y | force) from a model, with sensor noise",
       [&](CLI::App& app) {
@@ -50,6 +51,10 @@ int main(int argc, char** argv) {
         app.add_option("--stribeck", stribeck, "Stribeck friction excess over Coulomb and velocity scale: FS_EXCESS,VS [N, m/s]");
         app.add_option("--offset", f0, "constant force offset while sliding (asymmetric friction) [N]");
         app.add_option("--end-stops", end_stops, "end stops: KC,GAP [N/m, m]");
+        app.add_option("--dahl", dahl, "Dahl friction (pre-sliding): FC,Z_PS [N, m], sigma = FC / Z_PS");
+        app.add_option("--lugre", lugre,
+                       "LuGre friction: FC,FS_EXCESS,VS,Z_PS[,SIGMA1] [N, N, m/s, m, N s/m], sigma0 = (FC + FS_EXCESS) / Z_PS");
+        app.add_option("--maxwell-slip", maxwell_slip, "Maxwell-slip friction, 4 elements: FC,Z_PS [N, m]");
         app.add_option("--drive", drive, "base (shaker, amplitudes in m) or force (amplitudes in N)")
             ->check(CLI::IsMember({"base", "force"}));
         app.add_option("--frequencies-hz", frequencies, "list F1,F2,... or MIN:MAX:COUNT [Hz]");
@@ -76,8 +81,20 @@ int main(int argc, char** argv) {
         if (!stribeck.empty()) std::tie(stribeck_law.fs_excess, stribeck_law.vs) = parse_pair("--stribeck", stribeck);
         nlh::EndStops stops{0.0, 1.0};
         if (!end_stops.empty()) std::tie(stops.kc, stops.gap) = parse_pair("--end-stops", end_stops);
+        nlh::DahlFriction dahl_law;
+        if (!dahl.empty()) std::tie(dahl_law.fc, dahl_law.z_ps) = parse_pair("--dahl", dahl);
+        nlh::LuGreFriction lugre_law;
+        if (!lugre.empty()) {
+          const auto v = parse_list("--lugre", lugre);
+          if (v.size() != 4 && v.size() != 5)
+            throw nlh::InputError("--lugre: expected FC,FS_EXCESS,VS,Z_PS[,SIGMA1], got '" + lugre + "'");
+          lugre_law = {v[0], v[1], v[2], v[3], v.size() == 5 ? v[4] : 0.0};
+        }
+        nlh::MaxwellSlipFriction<4> maxwell_law;
+        if (!maxwell_slip.empty()) std::tie(maxwell_law.fc, maxwell_law.z_ps) = parse_pair("--maxwell-slip", maxwell_slip);
         auto damping = nlh::Forces(nlh::LinearViscous{c1}, nlh::QuadraticViscous{c2}, nlh::CubicViscous{c3},
-                                         nlh::CoulombFriction{fs}, stribeck_law, nlh::ForceOffset{f0});
+                                         nlh::CoulombFriction{fs}, stribeck_law, nlh::ForceOffset{f0},
+                                         dahl_law, lugre_law, maxwell_law);
         auto stiffness = nlh::Forces(nlh::LinearSpring{k}, nlh::CubicSpring{k3}, stops);
         nlh::require_positive("--mass", mass);
         const double M = effective_mass > 0 ? effective_mass : mass;

@@ -6,6 +6,8 @@
 #include <nlharvest/nlharvest.hpp>
 
 #include <cmath>
+#include <map>
+#include <string>
 #include <vector>
 
 using namespace nlh;
@@ -278,4 +280,58 @@ TEST_CASE("energy balance with internal states closes to 1e-6; dissipation never
   WARN("its steady state: Z = " << s.Z << " m, P_loss = " << s.P_loss << " W, energy imbalance " << s.energy_imbalance
                                 << ", stick fraction " << s.stick_fraction << ", " << s.periods << " periods");
   CHECK(s.energy_imbalance < 1e-6);
+}
+
+TEST_CASE("a switched-off law with memory exerts no force and holds its states at rest") {
+  const double w = 1.1 * wn;
+  const DahlFriction dahl{0.4, 1e-3};
+  Switchable<DahlFriction> off, on;
+  off.law = on.law = dahl;
+  off.active = false;
+  const std::vector<double> times{0.0, 0.3, 0.7, 1.3, 2.0};
+  auto run = [&](const auto& damping) {
+    const Oscillator osc(m1, damping, LinearSpring{k1}, HarmonicBase{0.01, w, 0.0});
+    return simulate(osc, times, 0.0, 0.0);
+  };
+  const Trajectory none = run(LinearViscous{0.5}), absent = run(Forces(LinearViscous{0.5}, off));
+  const Trajectory plain = run(Forces(LinearViscous{0.5}, dahl)), present = run(Forces(LinearViscous{0.5}, on));
+  for (std::size_t i = 0; i < times.size(); ++i) {
+    // the same motion to the integrator's tolerance (held states change CVODE's error norm, not the physics)
+    CHECK(std::abs(absent.z[i] - none.z[i]) <= 1e-6 * 0.05);
+    CHECK(present.z[i] == plain.z[i]);
+  }
+  CHECK(std::abs(plain.z.back() - none.z.back()) > 1e-4 * std::abs(none.z.back()));  // Dahl does act
+  double s[1] = {0.3e-3}, ds[1];
+  off.state_derivative(0.0, 0.2, s, ds);
+  CHECK(ds[0] == 0.0);
+  CHECK(off.force(0.0, 0.2, s) == 0.0);
+  CHECK(exact_force(on, 0.0, 0.2) == Approx(0.4));
+  CHECK(Switchable<LuGreFriction>::replaces.size() == 2);
+  CHECK(Switchable<DahlFriction>::replaces[0] == "coulomb_friction");
+}
+
+TEST_CASE("identify: an undeclared Dahl friction (pre-sliding) is found from a Coulomb start") {
+  constexpr double m_true = 2.0, M_true = 2.5, k_true = 1974.0, c1_true = 3.0, fc_true = 1.0, z_ps_true = 4e-3;
+  SteppedSinePlan plan;
+  plan.frequencies_hz = {4, 5, 6};
+  plan.amplitudes = {0.002, 0.004};
+  plan.duration_s = 10;
+  plan.sample_rate_hz = 300;
+  plan.ramp_s = 2;
+  const auto records = virtual_stepped_sine(m_true, M_true, Forces(LinearViscous{c1_true}, DahlFriction{fc_true, z_ps_true}),
+                                            LinearSpring{k_true}, plan, Noise{}, 21);
+  const auto id = identify<DefaultModel<>>(make_dataset(records));
+  INFO(summary(id));
+  WARN("Dahl from a Coulomb start: effects added " << (id.effects_added.empty() ? "none" : id.effects_added.front())
+                                                   << ", held-out NRMSE " << id.before.errors.holdout << "% -> "
+                                                   << id.after.errors.holdout << "%, " << id.seconds << " s");
+  REQUIRE(id.effects_added.size() >= 1);
+  CHECK(id.effects_added.front() == "dahl_friction");
+  for (const auto& [name, value] : std::map<std::string, double>{{"dahl_friction.fc", fc_true}, {"dahl_friction.z_ps", z_ps_true}}) {
+    REQUIRE(id.after.parameters.count(name) == 1);
+    const auto& p = id.after.parameters.at(name);
+    INFO(name << " = " << p.value << " +- " << p.standard_error << " (true " << value << ")");
+    CHECK(std::abs(p.value - value) <= 3.0 * p.standard_error);
+  }
+  CHECK(id.after.errors.holdout <= 0.5 * id.before.errors.holdout);
 }

@@ -333,7 +333,7 @@ Trajectory simulate(const Osc& osc, const std::vector<double>& times, double z0,
   out.z.reserve(times.size());
   out.v.reserve(times.size());
   for (double t : times) {
-    const State& y = integrator.advance_to(t);
+    const auto& y = integrator.advance_to(t);
     if (!std::isfinite(y[Z_]) || !std::isfinite(y[V_]))
       throw IntegrationError(0, t, "simulation diverged (non-finite state) at t = " + std::to_string(t) + " s");
     out.z.push_back(y[Z_]);
