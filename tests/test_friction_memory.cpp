@@ -329,7 +329,7 @@ TEST_CASE("identify: output error fits a declared Dahl friction to within 3 stan
   IdentifyOptions o;
   o.start_laws = {"linear_damping", "dahl_friction", "linear_stiffness"};
   o.max_effects = 0;  // the fit of the declared model only
-  const auto id = identify<DefaultModel<>>(make_dataset(dahl_rig_records(22)), o);
+  const auto id = identify<MemoryFrictionModel<>>(make_dataset(dahl_rig_records(22)), o);
   INFO(summary(id));
   WARN("declared Dahl: held-out NRMSE " << id.before.errors.holdout << "%, dahl_friction.fc = "
                                         << id.before.parameters.at("dahl_friction.fc").value << " +- "
@@ -347,13 +347,14 @@ TEST_CASE("identify: output error fits a declared Dahl friction to within 3 stan
   }
 }
 
+// Uses MemoryFrictionModel (the default list plus the laws with memory).
 // Needs the loop to try a candidate in place of the laws it `replaces` (Dahl replaces
 // Coulomb): beside Coulomb friction, the steady-sliding force of Dahl that inverse
 // dynamics sees is collinear with Coulomb's, and the loop pins collinear amplitudes.
 // Hidden ([.]: run it by name) - the full loop over every candidate took more than 4.5 CPU
 // minutes here, far over the per-test budget of CI.
 TEST_CASE("identify: an undeclared Dahl friction (pre-sliding) is found from a Coulomb start", "[.]") {
-  const auto id = identify<DefaultModel<>>(make_dataset(dahl_rig_records(21)));
+  const auto id = identify<MemoryFrictionModel<>>(make_dataset(dahl_rig_records(21)));
   INFO(summary(id));
   WARN("Dahl from a Coulomb start: effects added " << (id.effects_added.empty() ? "none" : id.effects_added.front())
                                                    << ", held-out NRMSE " << id.before.errors.holdout << "% -> "

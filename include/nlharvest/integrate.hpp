@@ -37,7 +37,8 @@ using State = std::array<double, state_size>;
 
 /// CVODE's linear multistep family: BDF (stiff problems, the default) or Adams-Moulton
 /// (non-stiff, smooth problems at tight tolerances, up to order 12); both use the
-/// dense Newton solver with the analytic Jacobian.
+/// dense Newton solver with the analytic Jacobian. Oscillators with a live law with
+/// states (pre-sliding friction) always use BDF (see TimeIntegrator::has_live_states).
 enum class Multistep { bdf, adams };
 
 struct IntegrationOptions {
@@ -79,7 +80,7 @@ class TimeIntegrator {
       : problem_{&osc, FrictionPhase::smooth, options.friction.eps, 0.0},
         options_((options.validate(), options)),
         cvode_(problem_, size, options_.rtol, tolerances(options_).data(),
-               options_.method == Multistep::adams ? CV_ADAMS : CV_BDF) {
+               options_.method == Multistep::adams && !has_live_states(osc) ? CV_ADAMS : CV_BDF) {
     if (options_.max_step > 0) cvode_.set_max_step(options_.max_step);
   }
 
@@ -134,6 +135,22 @@ class TimeIntegrator {
   std::array<double, 3> state_energy() const { return problem_.osc->state_energy(y_.data() + LAW_STATES); }
 
  private:
+  /// True when a law with states of `osc` can change them (its state Jacobian at steady
+  /// sliding is not zero; a switched-off law's is). Pre-sliding is stiff - its rate is
+  /// |v| / z_ps - and Adams is not stable there, so such oscillators are integrated by BDF
+  /// whatever IntegrationOptions::method asks (decided at construction).
+  static bool has_live_states(const Osc& osc) {
+    bool live = false;
+    osc.for_each_law_with_states([&](const auto& law, int) {
+      constexpr int n = state_count_v<std::decay_t<decltype(law)>>;
+      double s[n], d_dz[n], d_dv[n], d_ds[n * n];
+      law.sliding_state(0.0, 1.0, s);
+      law.state_jacobian(0.0, 1.0, s, d_dz, d_dv, d_ds);
+      for (double x : d_ds) live = live || x != 0.0;
+    });
+    return live;
+  }
+
   struct Problem {
     const Osc* osc;
     FrictionPhase phase;

@@ -241,11 +241,15 @@ class IdentifiedModel {
 /// Extra laws are appended: DefaultModel<MyLaw> identifies MyLaw as a candidate too.
 template <class... Extra>
 using DefaultModel = IdentifiedModel<LinearViscous, CoulombFriction, LinearSpring, CubicSpring, CubicViscous,
-                                     QuadraticViscous, StribeckFriction, ForceOffset, EndStops,
-                                     DahlFriction,
-                                     LuGreFriction,
-                                     MaxwellSlipFriction<>,
-                                     Extra...>;
+                                     QuadraticViscous, StribeckFriction, ForceOffset, EndStops, Extra...>;
+
+/// The default list with the friction laws with memory as candidates too. Not (yet) the
+/// default: with them (integrated by Adams) an identification test took 2.3 times the CPU
+/// time and the no-effect case over 40 times; and beside Coulomb friction, inverse dynamics
+/// sees their steady-sliding force, collinear with Coulomb's, until the loop tries a
+/// candidate in place of the laws it `replaces`.
+template <class... Extra>
+using MemoryFrictionModel = DefaultModel<DahlFriction, LuGreFriction, MaxwellSlipFriction<>, Extra...>;
 
 /// The default starting model: inertia + linear viscous + Coulomb + linear stiffness.
 inline std::vector<std::string> default_start_laws() {
