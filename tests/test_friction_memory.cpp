@@ -351,8 +351,9 @@ TEST_CASE("identify: output error fits a declared Dahl friction to within 3 stan
 // Needs the loop to try a candidate in place of the laws it `replaces` (Dahl replaces
 // Coulomb): beside Coulomb friction, the steady-sliding force of Dahl that inverse
 // dynamics sees is collinear with Coulomb's, and the loop pins collinear amplitudes.
-// Hidden ([.]: run it by name) - the full loop over every candidate took more than 4.5 CPU
-// minutes here, far over the per-test budget of CI.
+// Hidden ([.]: run it by name) - the full loop over every candidate took 49 s of CPU here,
+// over the per-test budget of CI; and it fails until the loop tries `replaces` (it adds
+// cubic_stiffness and end_stops for the pre-sliding stiffness instead).
 TEST_CASE("identify: an undeclared Dahl friction (pre-sliding) is found from a Coulomb start", "[.]") {
   const auto id = identify<MemoryFrictionModel<>>(make_dataset(dahl_rig_records(21)));
   INFO(summary(id));
