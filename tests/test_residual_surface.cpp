@@ -25,32 +25,7 @@ using namespace nlh;
 namespace {
 constexpr double m_true = 2.0, M_true = 2.5, k_true = 1974.0, c1_true = 3.0, fs_true = 1.0;
 
-/// f = ca |z'|: even in the velocity (a force that pushes one way whichever way the mass moves).
-struct VelocityMagnitudeForce {
-  static constexpr std::string_view name = "velocity_magnitude_force";
-  double ca = 0.0;   // N s/m
-  Power power = Power::lost;
-  template <class V> void parameters(V&& visit) { visit("ca", ca, Bound::any); }
-  double force(double, double v) const { return ca * std::abs(v); }
-  double dforce_dz(double, double) const { return 0.0; }
-  double dforce_dv(double, double v) const { return v > 0 ? ca : (v < 0 ? -ca : 0.0); }
-  Describing describing(double Z, double w) const { return numerical_describing(*this, Z, w, 256); }
-};
-
-/// Stands in for a friction law with internal states: the surface must not evaluate it at (z, z').
-struct MemoryLaw {
-  static constexpr std::string_view name = "memory_law";
-  static constexpr int state_count = 1;
-  double sigma = 0.0;
-  Power power = Power::lost;
-  template <class V> void parameters(V&& visit) { visit("sigma", sigma, Bound::nonnegative); }
-  double force(double, double v) const { return sigma * v; }   // never called by the surface
-  double dforce_dz(double, double) const { return 0.0; }
-  double dforce_dv(double, double) const { return sigma; }
-  Describing describing(double, double) const { return {}; }
-};
-
-using TestModel = DefaultModel<VelocityMagnitudeForce, MemoryLaw>;
+using TestModel = DefaultModel<DahlFriction>;   // a law with internal states among the candidates
 
 template <class Extra>
 DataSet records_with(const Extra& extra, unsigned seed) {
@@ -103,8 +78,8 @@ void check_planted(const ResidualSurface& r, int part, char axis, double exponen
 }  // namespace
 
 TEST_CASE("residual surface: a law with internal states is detected by its state_count") {
-  STATIC_REQUIRE(has_internal_state_v<MemoryLaw>);
-  STATIC_REQUIRE(has_internal_state_v<Switchable<MemoryLaw>>);
+  STATIC_REQUIRE(has_internal_state_v<DahlFriction>);
+  STATIC_REQUIRE(has_internal_state_v<Switchable<DahlFriction>>);
   STATIC_REQUIRE_FALSE(has_internal_state_v<CoulombFriction>);
   STATIC_REQUIRE_FALSE(has_internal_state_v<Switchable<CubicSpring>>);
 }
@@ -124,8 +99,8 @@ TEST_CASE("residual surface: a planted constant force is even in z and z', const
 }
 
 TEST_CASE("residual surface: a planted force even in z' grows like |z'| and is named") {
-  check_planted(surface_with(VelocityMagnitudeForce{2.0}, 24), even_z_even_v, 'v', 1.0, "velocity_magnitude_force",
-                "velocity_magnitude_force.ca", 2.0);
+  check_planted(surface_with(AsymmetricDamping{2.0}, 24), even_z_even_v, 'v', 1.0, "asymmetric_damping",
+                "asymmetric_damping.c_a", 2.0);
 }
 
 TEST_CASE("residual surface: a clean record shows nothing beyond the noise and proposes nothing") {
@@ -136,8 +111,8 @@ TEST_CASE("residual surface: a clean record shows nothing beyond the noise and p
   CHECK(proposed_candidates(r).empty());
   for (const auto& c : r.candidates) CHECK(c.share < 0.3);
   // the law with internal states is skipped, never projected
-  CHECK(std::find(r.skipped.begin(), r.skipped.end(), "memory_law") != r.skipped.end());
-  for (const auto& c : r.candidates) CHECK(c.law != "memory_law");
+  CHECK(std::find(r.skipped.begin(), r.skipped.end(), "dahl_friction") != r.skipped.end());
+  for (const auto& c : r.candidates) CHECK(c.law != "dahl_friction");
   // the four parts add up to the missing surface wherever all reflections are filled
   double parts_energy = 0, energy = 0;
   for (const auto& cell : r.cells) {

@@ -37,26 +37,10 @@
 
 namespace nlh {
 
-// ---- laws with internal states: not a function of (z, z') ----
-namespace detail {
-template <class, class = void> struct declares_state_count : std::false_type {};
-template <class L> struct declares_state_count<L, std::void_t<decltype(L::state_count)>> : std::true_type {};
-template <class, class = void> struct has_state_count_function : std::false_type {};
+/// True for a law with internal states (friction with memory), also when wrapped in Switchable:
+/// not a function of (z, z'), so the surface does not evaluate it.
 template <class L>
-struct has_state_count_function<L, std::void_t<decltype(std::declval<const L&>().state_count())>> : std::true_type {};
-template <class, class = void> struct wraps_law : std::false_type {};   // Switchable<L> holds its law as `law`
-template <class L> struct wraps_law<L, std::void_t<decltype(std::declval<L&>().law)>> : std::true_type {};
-template <class L, bool = wraps_law<L>::value>
-struct law_has_state : std::disjunction<declares_state_count<L>, has_state_count_function<L>> {};
-template <class L>
-struct law_has_state<L, true>
-    : std::disjunction<declares_state_count<L>, has_state_count_function<L>,
-                       law_has_state<std::decay_t<decltype(std::declval<L&>().law)>>> {};
-}  // namespace detail
-
-/// True for a law with internal states (it declares `state_count`), also when wrapped in Switchable.
-template <class L>
-inline constexpr bool has_internal_state_v = detail::law_has_state<std::decay_t<L>>::value;
+inline constexpr bool has_internal_state_v = has_states_v<std::decay_t<L>>;
 
 // ---- the symmetry parts ----
 enum SymmetryPart : int { odd_z_odd_v = 0, odd_z_even_v = 1, even_z_odd_v = 2, even_z_even_v = 3 };
