@@ -26,7 +26,9 @@ struct HarmonicBase {
     require_finite("phi", phi);
   }
   double displacement(double t) const { return Y * std::sin(w * t - phi); }
-  double acceleration(double t) const { return -Y * w * w * std::sin(w * t - phi); }
+  double acceleration(double t) const { return acceleration_at_sine(std::sin(w * t - phi)); }
+  /// y'' from sin(w t - phi) computed elsewhere (a steady state's integrator shares it).
+  double acceleration_at_sine(double sine) const { return -Y * w * w * sine; }
   double drive(double t, double, double, double m) const { return -m * acceleration(t); }
   double ddrive_dz(double, double, double, double) const { return 0.0; }
   double ddrive_dv(double, double, double, double) const { return 0.0; }

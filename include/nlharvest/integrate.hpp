@@ -42,6 +42,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "cvode.hpp"
@@ -241,9 +242,9 @@ class TimeIntegrator {
         for (int i = 0; i < size; ++i) yd[i] = 0.0;
         osc->state_derivatives(z, 0.0, ls, yd + LAW_STATES);  // held mass: states may still relax
       } else {
-        const ForceSample f = osc->forces_with_states(z, v, ls, phase, eps);
+        const ForceSample f = osc->force_values(z, v, ls, phase, eps);
         osc->state_derivatives(z, v, ls, yd + LAW_STATES);
-        const double drive = osc->excitation.drive(t, z, v, osc->m);
+        const double drive = drive_at(t, s, z, v);
         yd[Z_] = v;
         yd[V_] = (drive - f.total) / osc->M;
         yd[E_HARVESTED] = f.role[0] * v;
@@ -253,6 +254,15 @@ class TimeIntegrator {
       }
       yd[I_COS] = z * c;
       yd[I_SIN] = z * s;
+    }
+    /// A harmonic base drive at the reference frequency (a steady state's) re-uses the
+    /// sine and cosine the Fourier sums need: one trigonometric call per evaluation, not two.
+    double drive_at(double t, double s, double z, double v) const {
+      if constexpr (std::is_same_v<typename Osc::excitation_type, HarmonicBase>) {
+        const HarmonicBase& e = osc->excitation;
+        if (e.w == w_ref && e.phi == 0.0) return -osc->m * e.acceleration_at_sine(s);
+      }
+      return osc->excitation.drive(t, z, v, osc->m);
     }
     /// The drive's kinks (the samples of a sampled drive): Dormand-Prince steps end on them.
     double next_breakpoint(double t) const {

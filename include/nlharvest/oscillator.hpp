@@ -89,46 +89,13 @@ class Oscillator {
   }
   /// The same with the laws' internal states `s` (state_count values, concatenated in law order).
   ForceSample forces_with_states(double z, double v, const double* s, FrictionPhase phase, double eps) const {
-    ForceSample out;
-    int offset = 0;
-    for_each_law([&](const auto& law) {
-      using L = std::decay_t<decltype(law)>;
-      double f, fz, fv;
-      [[maybe_unused]] const double* ls = nullptr;
-      if constexpr (has_states_v<L>) {
-        ls = s + offset;
-        offset += state_count_v<L>;
-      }
-      // a switched-off law (identification's and the sweep's Switchable) adds nothing: skip it,
-      // since an oscillator may carry many of them and this runs at every AFT sample
-      if constexpr (detail::is_switchable<L>::value)
-        if (!law.active) return;
-      if constexpr (has_states_v<L>) {
-        f = law.force(z, v, ls);
-        fz = law.dforce_dz(z, v, ls);
-        fv = law.dforce_dv(z, v, ls);
-      } else if constexpr (is_set_valued_v<L>) {
-        if (phase == FrictionPhase::stuck) return;
-        if (phase == FrictionPhase::smooth) {
-          f = regularised_force(law, z, v, eps);
-          fz = regularised_dforce_dz(law, z, v, eps);
-          fv = regularised_dforce_dv(law, z, v, eps);
-        } else {
-          const int d = phase == FrictionPhase::slip_positive ? +1 : -1;
-          f = law.slip_force(z, v, d);
-          fz = law.dslip_dz(z, v, d);
-          fv = law.dslip_dv(z, v, d);
-        }
-      } else {
-        f = law.force(z, v);
-        fz = law.dforce_dz(z, v);
-        fv = law.dforce_dv(z, v);
-      }
-      const int r = int(law.power);
-      out.total += f; out.dz += fz; out.dv += fv;
-      out.role[r] += f; out.role_dz[r] += fz; out.role_dv[r] += fv;
-    });
-    return out;
+    return evaluate<true>(z, v, s, phase, eps);
+  }
+  /// The forces and their power roles only (derivatives left zero): all a
+  /// right-hand side needs, and cheaper where a law's derivatives repeat its
+  /// force's work (the tanh of regularised friction, polynomials).
+  ForceSample force_values(double z, double v, const double* s, FrictionPhase phase, double eps) const {
+    return evaluate<false>(z, v, s, phase, eps);
   }
 
   /// Calls f(law, offset) for every law with internal states; offset indexes its first state.
@@ -169,6 +136,51 @@ class Oscillator {
   }
 
  private:
+  template <bool Derivatives>
+  ForceSample evaluate(double z, double v, const double* s, FrictionPhase phase, double eps) const {
+    ForceSample out;
+    int offset = 0;
+    for_each_law([&](const auto& law) {
+      using L = std::decay_t<decltype(law)>;
+      double f, fz = 0.0, fv = 0.0;
+      [[maybe_unused]] const double* ls = nullptr;
+      if constexpr (has_states_v<L>) {
+        ls = s + offset;
+        offset += state_count_v<L>;
+      }
+      // a switched-off law (identification's and the sweep's Switchable) adds nothing: skip it,
+      // since an oscillator may carry many of them and this runs at every AFT sample
+      if constexpr (detail::is_switchable<L>::value)
+        if (!law.active) return;
+      if constexpr (has_states_v<L>) {
+        f = law.force(z, v, ls);
+        if constexpr (Derivatives) fz = law.dforce_dz(z, v, ls), fv = law.dforce_dv(z, v, ls);
+      } else if constexpr (is_set_valued_v<L>) {
+        if (phase == FrictionPhase::stuck) return;
+        if (phase == FrictionPhase::smooth) {
+          f = regularised_force(law, z, v, eps);
+          if constexpr (Derivatives)
+            fz = regularised_dforce_dz(law, z, v, eps), fv = regularised_dforce_dv(law, z, v, eps);
+        } else {
+          const int d = phase == FrictionPhase::slip_positive ? +1 : -1;
+          f = law.slip_force(z, v, d);
+          if constexpr (Derivatives) fz = law.dslip_dz(z, v, d), fv = law.dslip_dv(z, v, d);
+        }
+      } else {
+        f = law.force(z, v);
+        if constexpr (Derivatives) fz = law.dforce_dz(z, v), fv = law.dforce_dv(z, v);
+      }
+      const int r = int(law.power);
+      out.total += f;
+      out.role[r] += f;
+      if constexpr (Derivatives) {
+        out.dz += fz; out.dv += fv;
+        out.role_dz[r] += fz; out.role_dv[r] += fv;
+      }
+    });
+    return out;
+  }
+
   static void check(const std::string& n, double v, Bound b) {
     switch (b) {
       case Bound::any: require_finite(n.c_str(), v); break;
