@@ -30,6 +30,8 @@ LABELS = {
     "nlharvest_exact_bdf": "nlharvest, exact stick-slip (CVODE BDF)",
     "nlharvest_exact_adams": "nlharvest, exact stick-slip (CVODE Adams)",
     "nlharvest_tanh": "nlharvest, tanh (automatic)",
+    "nlharvest_exact_plain": "nlharvest, exact stick-slip (automatic), no Floquet multipliers",
+    "nlharvest_tanh_plain": "nlharvest, tanh (automatic), no Floquet multipliers",
     "nlharvest_tanh_bdf": "nlharvest, tanh (CVODE BDF)",
     "nlharvest_tanh_adams": "nlharvest, tanh (CVODE Adams)",
     "odeint_dopri5": "Boost.Odeint runge_kutta_dopri5, tanh",
@@ -175,7 +177,8 @@ set output
     os.remove(data)
 
 
-LADDERS = ("ladder_nlharvest_exact", "ladder_nlharvest_tanh", "ladder_nlharvest_exact_bdf", "ladder_nlharvest_tanh_bdf",
+LADDERS = ("ladder_nlharvest_exact", "ladder_nlharvest_tanh", "ladder_nlharvest_exact_plain", "ladder_nlharvest_tanh_plain",
+           "ladder_nlharvest_exact_bdf", "ladder_nlharvest_tanh_bdf",
            "ladder_nlharvest_exact_adams",
            "ladder_nlharvest_tanh_adams", "ladder_odeint", "ladder_scipy_RK45", "ladder_scipy_LSODA",
            "ladder_scipy_Radau")
@@ -475,6 +478,16 @@ def main():
         ratio = eq_o[1]["cpu"] / eq_to[1]["cpu"]
         lines.append(f"- Sweep faster than Boost.Odeint at equal accuracy: nlharvest (tanh, automatic integrator) takes "
                      f"{fmt(1 / ratio)}x Odeint's time: **{'met' if ratio > 1 else 'not met'}**.")
+        # The peers compute no stability: the like-for-like figure leaves the Floquet multipliers out.
+        eq_p = equal_accuracy("nlharvest_tanh_plain", cpp_points)
+        if eq_p:
+            lines.append(f"  Without the Floquet multipliers (what the peers compute) it takes "
+                         f"{fmt(eq_p[1]['cpu'] / eq_o[1]['cpu'])}x Odeint's time.")
+    if eq_t and eq_l:
+        eq_p = equal_accuracy("nlharvest_tanh_plain", pts)
+        if eq_p:
+            lines.append(f"- Without the Floquet multipliers, nlharvest (tanh) is {fmt(eq_l[1]['cpu'] / eq_p[1]['cpu'])}x "
+                         "faster than SciPy LSODA.")
     if hb:
         worst = max(fnum(r["cpu_seconds_per_point"]) for r in hb)
         lines.append(f"- First-harmonic HB ~1 microsecond per point: {fmt(1e6 * worst)} us worst over the models: "
