@@ -474,6 +474,16 @@ def main():
             lines.append(f"  nlharvest's exact stick-slip mode (automatic integrator; a different, unregularised problem "
                          f"at the same accuracy target) is {fmt(eq_l[1]['cpu'] / best_exact[1]['cpu'])}x faster than "
                          "LSODA on tanh.")
+    base = read(os.path.join(work, "baseline_lsoda_eps1e-3.csv"))
+    if base and eq_e:
+        settled = [r for r in base if r["settled"] == "1"]
+        if settled:
+            lsoda_ms = 1e3 * sum(fnum(r["cpu_seconds"]) for r in settled) / len(settled)
+            exact_ms = 1e3 * eq_e[1]["cpu"]
+            lines.append(f"- The issue's baseline, SciPy LSODA on tanh eps 1e-3 at rtol 1e-8 ({len(settled)} of {len(base)} "
+                         f"points settled): {fmt(lsoda_ms)} ms/point, against {fmt(exact_ms)} ms/point for nlharvest's exact "
+                         f"stick-slip at equal accuracy: {fmt(lsoda_ms / exact_ms)}x: "
+                         f"**{'met' if lsoda_ms / exact_ms >= 1000 else 'not met'}** (>= 1000x).")
     if eq_to and eq_o:
         ratio = eq_o[1]["cpu"] / eq_to[1]["cpu"]
         lines.append(f"- Sweep faster than Boost.Odeint at equal accuracy: nlharvest (tanh, automatic integrator) takes "
