@@ -36,7 +36,7 @@ struct PaperOptions {
   int level_points = 100;      // Y grid of Fig 4/5 (Ymax/100 .. Ymax), refined near the friction thresholds
   int harmonics = 15;          // H of the multi-harmonic HB curves (exact stick-slip friction)
   double Omega_min = 0.1, Omega_max = 3.0;
-  SweepAccuracy accuracy{1e-7, 1e-6};  // time integration: Z to ~3e-6 relative, ample for plots and the error table
+  SweepAccuracy accuracy{1e-7, 1e-6};  // time integration: ample for plots and the error table
   void validate() const {
     if (threads < 1) throw InputError("--threads: must be >= 1");
     if (frequency_points < 2) throw InputError("--frequency-points: must be >= 2");
@@ -69,6 +69,7 @@ struct MethodRun {
   Method method;
   std::string style;       // gnuplot style (colour added per model)
   std::vector<Curves> models;  // one per model, in paper order
+  double seconds = 0;          // time the method's sweeps took
 };
 
 inline std::string fixed(double x, int decimals) {
@@ -128,13 +129,114 @@ inline void tables(const std::filesystem::path& dir, const paper::Section2Parame
   }
 }
 
-/// Section 2 job: tables, fig2a..fig5b (CSV) + fig2..fig5 (PNG), hb_error.{csv,md,png}.
-inline void run_section2(const std::filesystem::path& dir, const PaperOptions& opt, std::ostream& out) {
-  using clock = std::chrono::steady_clock;
-  const auto start = clock::now();
-  const paper::Section2Parameters p;
-  const paper::SixModels models = paper::calibrate(p, paper::exact_inputs(p));
+/// The friction thresholds at resonance: where the exact motion breaks away (m wn^2 Y = fs) and
+/// where first-harmonic HB starts to move (m wn^2 Y = 4 fs / pi).
+struct Thresholds {
+  double exact = 0, hb = 0;   // m, base amplitudes
+};
+inline Thresholds thresholds(const paper::Section2Parameters& p) {
+  return {p.fs / (p.m * p.wn * p.wn), 4 * p.fs / (pi * p.m * p.wn * p.wn)};
+}
 
+/// Section 2's models, grids and every method's sweeps over them.
+struct Section2 {
+  paper::Section2Parameters p;
+  paper::SixModels models;
+  std::vector<double> Omegas, Ys;   // Fig 2/3 (at Ymax) and Fig 4/5 (at wn)
+  std::vector<MethodRun> runs;      // first-harmonic HB, time integration (exact), multi-harmonic HB
+  std::vector<std::string> short_labels;
+  std::string H;                    // harmonics of the multi-harmonic HB, as text
+  const MethodRun& hb() const { return runs[0]; }
+  const MethodRun& exact() const { return runs[1]; }
+  const MethodRun& mhb() const { return runs[2]; }
+};
+
+/// The Omega grid of Fig 2/3 and the Y grid of Fig 4/5.
+inline void section2_grids(const PaperOptions& opt, Section2& s) {
+  const paper::Section2Parameters& p = s.p;
+  s.Omegas.resize(std::size_t(opt.frequency_points));
+  s.Ys.resize(std::size_t(opt.level_points));
+  for (std::size_t i = 0; i < s.Omegas.size(); ++i)
+    s.Omegas[i] = opt.Omega_min + (opt.Omega_max - opt.Omega_min) * double(i) / double(s.Omegas.size() - 1);
+  for (std::size_t i = 0; i < s.Ys.size(); ++i)
+    s.Ys[i] = p.Ymax * (0.01 + 0.99 * double(i) / double(s.Ys.size() - 1));
+  // Refine between the exact breakaway and the HB threshold, where the two methods differ most
+  // and a uniform grid has only a few points.
+  const Thresholds th = thresholds(p);
+  const int extra = std::max(8, opt.level_points / 3);
+  for (int i = 0; i < extra; ++i)
+    s.Ys.push_back(0.9 * th.exact + (1.3 * th.hb - 0.9 * th.exact) * double(i) / double(extra - 1));
+  std::sort(s.Ys.begin(), s.Ys.end());
+  s.Ys.erase(std::unique(s.Ys.begin(), s.Ys.end()), s.Ys.end());
+}
+
+/// Every method's frequency and level sweep of every model.
+inline void run_section2_sweeps(const PaperOptions& opt, Section2& s) {
+  using clock = std::chrono::steady_clock;
+  const paper::Section2Parameters& p = s.p;
+  for (MethodRun& run : s.runs) {
+    const auto t0 = clock::now();
+    for (const paper::Model& model : s.models) {
+      const SweepOscillator base = oscillator_of(p, model);
+      std::vector<std::pair<double, double>> fw, lw;
+      for (double o : s.Omegas) fw.emplace_back(o * p.wn, p.Ymax);
+      for (double y : s.Ys) lw.emplace_back(p.wn, y);
+      Curves c;
+      const std::string label = run.key + " " + model.key();
+      c.frequency = run_sweep(base, fw, run.method, opt.threads, opt.accuracy, label.c_str());
+      c.level = run_sweep(base, lw, run.method, opt.threads, opt.accuracy, label.c_str());
+      run.models.push_back(std::move(c));
+    }
+    run.seconds = std::chrono::duration<double>(clock::now() - t0).count();
+  }
+}
+
+inline Section2 compute_section2(const PaperOptions& opt) {
+  Section2 s;
+  s.models = paper::calibrate(s.p, paper::exact_inputs(s.p));
+  section2_grids(opt, s);
+  s.H = std::to_string(opt.harmonics);
+  s.runs.push_back({"hb", "first-harmonic HB", parse_method("", "hb"), "lines lw 2", {}, 0.0});
+  s.runs.push_back({"time", "time integration (exact stick-slip)", parse_method("", "time:exact"),
+                    "points pt 6 ps 0.6", {}, 0.0});
+  s.runs.push_back({"mhb" + s.H, "multi-harmonic HB (H = " + s.H + ")", parse_method("", "hb:H=" + s.H),
+                    "lines dt 2 lw 2", {}, 0.0});
+  s.short_labels = {"HB", "time (exact)", "HB, H = " + s.H};
+  run_section2_sweeps(opt, s);
+  return s;
+}
+
+/// The compact table of where first-harmonic HB is wrong, over Omega or over Y, at round points
+/// (computed afresh, not read off the grids); only the friction models (3..5) are filled.
+struct ErrorTable {
+  bool level = false;
+  std::vector<std::pair<double, double>> wY;
+  std::vector<std::vector<SweepPoint>> hb, exact, mhb;   // per model
+};
+
+inline ErrorTable compute_error_table(const Section2& s, bool level, const PaperOptions& opt) {
+  const paper::Section2Parameters& p = s.p;
+  const Thresholds th = thresholds(p);
+  ErrorTable t;
+  t.level = level;
+  if (level)
+    for (double y : {1.05 * th.exact, 0.5 * (th.exact + th.hb), 0.99 * th.hb, 1.1 * th.hb, 1.5 * th.hb, 0.1, p.Ymax})
+      t.wY.emplace_back(p.wn, y);
+  else
+    for (double o : {0.2, 0.3, 0.5, 0.7, 0.9, 1.0, 1.2, 1.5, 2.0, 3.0}) t.wY.emplace_back(o * p.wn, p.Ymax);
+  t.hb.resize(6);
+  t.exact.resize(6);
+  t.mhb.resize(6);
+  for (std::size_t i = 3; i < 6; ++i) {
+    const SweepOscillator base = oscillator_of(p, s.models[i]);
+    t.hb[i] = run_sweep(base, t.wY, s.hb().method, opt.threads, opt.accuracy, "hb error table");
+    t.exact[i] = run_sweep(base, t.wY, s.exact().method, opt.threads, opt.accuracy, "hb error table");
+    t.mhb[i] = run_sweep(base, t.wY, s.mhb().method, opt.threads, opt.accuracy, "hb error table");
+  }
+  return t;
+}
+
+inline void print_parameters(const paper::Section2Parameters& p, std::ostream& out) {
   out << "# Section 2: nonlinear damping with and without Coulomb friction\n";
   out << "\nParameters: m = " << p.m << " kg, wn = 2 pi rad/s, k = m wn^2 = 4 pi^2 = " << fixed(p.k(), 3)
       << " N/m, Ymax = " << p.Ymax << " m, Zmax = " << p.Zmax << " m, fs = " << p.fs << " N.\n";
@@ -145,279 +247,249 @@ inline void run_section2(const std::filesystem::path& dir, const PaperOptions& o
       << fixed(readings[0].Z_at_2pi, 3) << " m at w = 2 pi; with k = 4 pi^2 (= " << fixed(readings[1].k, 3)
       << " N/m) c1eq = " << fixed(readings[1].c1eq, 4) << " N s/m (printed 1.55) and Z = "
       << fixed(readings[1].Z_at_2pi, 3) << " m. Tables 3 and 4 imply k = 4 pi^2 N/m.\n";
-  tables(dir, p, out);
+}
+
+inline void print_calibration_rule(const paper::Section2Parameters& p, std::ostream& out) {
   out << "\nRule that reproduces the printed tables: every model spends the equivalent damping c1eq (rounded to "
          "1.55) at Zmax; friction takes 4 fs / (pi wn Zmax) = "
       << fixed(4 * p.fs / (pi * p.wn * p.Zmax), 4)
       << " N s/m of it; the polynomial models keep c1 = 0.77 (half the unrounded c1eq, to two digits) with and "
          "without friction and give the rest to c3 (eq. 8: 3/4 c3 wn^2 Zmax^2).\n";
+}
 
-  // ---- sweeps ----
-  std::vector<double> Omegas(std::size_t(opt.frequency_points)), Ys(std::size_t(opt.level_points));
-  for (std::size_t i = 0; i < Omegas.size(); ++i)
-    Omegas[i] = opt.Omega_min + (opt.Omega_max - opt.Omega_min) * double(i) / double(Omegas.size() - 1);
-  for (std::size_t i = 0; i < Ys.size(); ++i)
-    Ys[i] = p.Ymax * (0.01 + 0.99 * double(i) / double(Ys.size() - 1));
-  {
-    // Refine between the exact breakaway (m wn^2 Y = fs) and the HB threshold (4 fs / pi),
-    // where the two methods differ most and a uniform grid has only a few points.
-    const double Yb = p.fs / (p.m * p.wn * p.wn), Yhb = 4 * p.fs / (pi * p.m * p.wn * p.wn);
-    const int extra = std::max(8, opt.level_points / 3);
-    for (int i = 0; i < extra; ++i) Ys.push_back(0.9 * Yb + (1.3 * Yhb - 0.9 * Yb) * double(i) / double(extra - 1));
-    std::sort(Ys.begin(), Ys.end());
-    Ys.erase(std::unique(Ys.begin(), Ys.end()), Ys.end());
-  }
+/// What Fig 2-5 plot: one quantity of the sweeps, over Omega at Ymax or over Y at resonance.
+struct Quantity {
+  std::string fig, column, ylabel;
+  bool level;  // over Y at resonance (else over Omega at Ymax)
+  std::function<double(const SweepPoint&)> value;
+};
+inline std::vector<Quantity> figure_quantities() {
+  return {{"fig2", "Z_over_Y", "|Z/Y|", false, [](const SweepPoint& s) { return s.Z / s.Y; }},
+          {"fig3", "P_harvest_W", "average harvested power P [W]", false,
+           [](const SweepPoint& s) { return s.P_harvest; }},
+          {"fig4", "Z_m", "relative displacement Z [m]", true, [](const SweepPoint& s) { return s.Z; }},
+          {"fig5", "P_harvest_W", "average harvested power P [W]", true,
+           [](const SweepPoint& s) { return s.P_harvest; }}};
+}
 
-  std::vector<MethodRun> runs;
-  runs.push_back({"hb", "first-harmonic HB", parse_method("", "hb"), "lines lw 2", {}});
-  runs.push_back({"time", "time integration (exact stick-slip)", parse_method("", "time:exact"),
-                  "points pt 6 ps 0.6", {}});
-  const std::string H = std::to_string(opt.harmonics);
-  runs.push_back({"mhb" + H, "multi-harmonic HB (H = " + H + ")", parse_method("", "hb:H=" + H), "lines dt 2 lw 2", {}});
-  const std::vector<std::string> short_labels = {"HB", "time (exact)", "HB, H = " + H};
-
-  std::vector<double> seconds;
-  for (MethodRun& run : runs) {
-    const auto t0 = clock::now();
-    for (const paper::Model& model : models) {
-      const SweepOscillator base = oscillator_of(p, model);
-      std::vector<std::pair<double, double>> fw, lw;
-      for (double o : Omegas) fw.emplace_back(o * p.wn, p.Ymax);
-      for (double y : Ys) lw.emplace_back(p.wn, y);
-      Curves c;
-      const std::string label = run.key + " " + model.key();
-      c.frequency = run_sweep(base, fw, run.method, opt.threads, opt.accuracy, label.c_str());
-      c.level = run_sweep(base, lw, run.method, opt.threads, opt.accuracy, label.c_str());
-      run.models.push_back(std::move(c));
-    }
-    seconds.push_back(std::chrono::duration<double>(clock::now() - t0).count());
-  }
-
-  // ---- figure CSVs and PNGs ----
-  struct Quantity {
-    std::string fig, column, ylabel, title;
-    bool level;  // over Y at resonance (else over Omega at Ymax)
-    std::function<double(const SweepPoint&)> value;
-  };
-  const std::vector<Quantity> quantities = {
-      {"fig2", "Z_over_Y", "|Z/Y|", "Relative transmissibility at Y = Ymax", false,
-       [](const SweepPoint& s) { return s.Z / s.Y; }},
-      {"fig3", "P_harvest_W", "average harvested power P [W]", "Average harvested power at Y = Ymax", false,
-       [](const SweepPoint& s) { return s.P_harvest; }},
-      {"fig4", "Z_m", "relative displacement Z [m]", "Level curves at resonance: Z", true,
-       [](const SweepPoint& s) { return s.Z; }},
-      {"fig5", "P_harvest_W", "average harvested power P [W]", "Level curves at resonance: P", true,
-       [](const SweepPoint& s) { return s.P_harvest; }},
-  };
-  for (const Quantity& q : quantities) {
-    std::vector<Panel> panels;
-    for (int panel = 0; panel < 2; ++panel) {
-      const std::string name = q.fig + (panel == 0 ? "a" : "b");
-      std::vector<std::string> columns = {q.level ? "Y_m" : "Omega"};
-      std::vector<const std::vector<SweepPoint>*> data;
-      Panel pl;
-      pl.title = "(" + std::string(panel == 0 ? "a" : "b") + ") " + (panel == 0 ? "no Coulomb friction" : "Coulomb friction fs = 1 N");
-      pl.xlabel = q.level ? "base amplitude Y [m]" : "{/Symbol W} = {/Symbol w}/{/Symbol w}_n";
-      pl.ylabel = q.ylabel;
-      // room above the curves for the key
-      pl.extra = std::string(q.level ? "set key top left" : "set key top right") +
-                 " font ',10' spacing 0.9\nset offsets graph 0, graph 0, graph 0.3, graph 0\nset yrange [0:*]\n";
-      for (int i = 3 * panel; i < 3 * panel + 3; ++i)
-        for (std::size_t r = 0; r < runs.size(); ++r) {
-          const MethodRun& run = runs[r];
-          const auto& pts = q.level ? run.models[std::size_t(i)].level : run.models[std::size_t(i)].frequency;
-          columns.push_back(q.column + "_" + models[std::size_t(i)].key() + "_" + run.key);
-          data.push_back(&pts);
-          Series s;
-          s.title = models[std::size_t(i)].name() + ": " + short_labels[r];
-          for (const SweepPoint& pt : pts) {
-            s.x.push_back(q.level ? pt.Y : pt.Omega);
-            s.y.push_back(q.value(pt));
-          }
-          s.style = run.style + " lc rgb '" + colour(i) + "'";
-          pl.series.push_back(std::move(s));
-        }
-      std::ostringstream text;
-      CsvWriter csv(text, columns);
-      const std::size_t n = data.front()->size();
-      for (std::size_t r = 0; r < n; ++r) {
-        std::vector<double> row = {q.level ? (*data.front())[r].Y : (*data.front())[r].Omega};
-        for (const auto* d : data) row.push_back(q.value((*d)[r]));
-        csv.row(row);
+/// One panel of a figure (0: no friction, 1: with friction): writes its CSV <fig>a/b.csv, returns its plot.
+inline Panel write_figure_panel(const std::filesystem::path& dir, const Section2& s, const Quantity& q, int panel) {
+  const std::string name = q.fig + (panel == 0 ? "a" : "b");
+  std::vector<std::string> columns = {q.level ? "Y_m" : "Omega"};
+  std::vector<const std::vector<SweepPoint>*> data;
+  Panel pl;
+  pl.title = "(" + std::string(panel == 0 ? "a" : "b") + ") " + (panel == 0 ? "no Coulomb friction" : "Coulomb friction fs = 1 N");
+  pl.xlabel = q.level ? "base amplitude Y [m]" : "{/Symbol W} = {/Symbol w}/{/Symbol w}_n";
+  pl.ylabel = q.ylabel;
+  // room above the curves for the key
+  pl.extra = std::string(q.level ? "set key top left" : "set key top right") +
+             " font ',10' spacing 0.9\nset offsets graph 0, graph 0, graph 0.3, graph 0\nset yrange [0:*]\n";
+  for (int i = 3 * panel; i < 3 * panel + 3; ++i)
+    for (std::size_t r = 0; r < s.runs.size(); ++r) {
+      const MethodRun& run = s.runs[r];
+      const auto& pts = q.level ? run.models[std::size_t(i)].level : run.models[std::size_t(i)].frequency;
+      columns.push_back(q.column + "_" + s.models[std::size_t(i)].key() + "_" + run.key);
+      data.push_back(&pts);
+      Series series;
+      series.title = s.models[std::size_t(i)].name() + ": " + s.short_labels[r];
+      for (const SweepPoint& pt : pts) {
+        series.x.push_back(q.level ? pt.Y : pt.Omega);
+        series.y.push_back(q.value(pt));
       }
-      write_file_atomically(dir / (name + ".csv"), text.str());
-      panels.push_back(std::move(pl));
+      series.style = run.style + " lc rgb '" + colour(i) + "'";
+      pl.series.push_back(std::move(series));
     }
-    plot_png(dir / (q.fig + ".png"), panels, 1400, 560);
+  std::ostringstream text;
+  CsvWriter csv(text, columns);
+  for (std::size_t r = 0; r < data.front()->size(); ++r) {
+    std::vector<double> row = {q.level ? (*data.front())[r].Y : (*data.front())[r].Omega};
+    for (const auto* d : data) row.push_back(q.value((*d)[r]));
+    csv.row(row);
   }
+  write_file_atomically(dir / (name + ".csv"), text.str());
+  return pl;
+}
 
-  // ---- where first-harmonic HB is wrong ----
-  const MethodRun& hb = runs[0];
-  const MethodRun& exact = runs[1];
-  const MethodRun& mhb = runs[2];
-  {
-    std::vector<std::string> columns = {"Omega", "Y_m"};
-    for (const paper::Model& m : models) {
-      columns.push_back("Z_rel_error_" + m.key());
-      columns.push_back("P_rel_error_" + m.key());
-      columns.push_back("stick_fraction_exact_" + m.key());
-      // amplitudes too: where the exact motion is at rest a relative error of tanh HB is undefined
-      columns.push_back("Z_m_exact_" + m.key());
-      columns.push_back("Z_m_hb_" + m.key());
-      columns.push_back("Z_m_" + mhb.key + "_" + m.key());
-      columns.push_back("Z_rel_error_" + mhb.key + "_" + m.key());
-      columns.push_back("P_rel_error_" + mhb.key + "_" + m.key());
-      columns.push_back("stick_fraction_" + mhb.key + "_" + m.key());
-    }
-    std::ostringstream text;
-    CsvWriter csv(text, columns);
-    auto rows = [&](bool level) {
-      const std::size_t n = level ? Ys.size() : Omegas.size();
-      for (std::size_t r = 0; r < n; ++r) {
-        const auto& any = level ? exact.models[0].level[r] : exact.models[0].frequency[r];
-        std::vector<double> row = {any.Omega, any.Y};
-        for (std::size_t i = 0; i < models.size(); ++i) {
-          const SweepPoint& a = level ? hb.models[i].level[r] : hb.models[i].frequency[r];
-          const SweepPoint& e = level ? exact.models[i].level[r] : exact.models[i].frequency[r];
-          row.push_back(relative_error(a.Z, e.Z));
-          row.push_back(relative_error(a.P_harvest, e.P_harvest));
-          row.push_back(e.stick_fraction);
-          const SweepPoint& h = level ? mhb.models[i].level[r] : mhb.models[i].frequency[r];
-          row.push_back(e.Z);
-          row.push_back(a.Z);
-          row.push_back(h.Z);
-          row.push_back(relative_error(h.Z, e.Z));
-          row.push_back(relative_error(h.P_harvest, e.P_harvest));
-          row.push_back(h.stick_fraction);
-        }
-        csv.row(row);
-      }
+/// fig2a..fig5b.csv and fig2..fig5.png.
+inline void write_figures(const std::filesystem::path& dir, const Section2& s) {
+  for (const Quantity& q : figure_quantities())
+    plot_png(dir / (q.fig + ".png"), {write_figure_panel(dir, s, q, 0), write_figure_panel(dir, s, q, 1)}, 1400, 560);
+}
+
+/// hb_error.csv: per grid point (frequency sweep, then level sweep) and model, the HB errors.
+inline void write_hb_error_csv(const std::filesystem::path& dir, const Section2& s) {
+  const MethodRun &hb = s.hb(), &exact = s.exact(), &mhb = s.mhb();
+  std::vector<std::string> columns = {"Omega", "Y_m"};
+  for (const paper::Model& m : s.models) {
+    columns.push_back("Z_rel_error_" + m.key());
+    columns.push_back("P_rel_error_" + m.key());
+    columns.push_back("stick_fraction_exact_" + m.key());
+    // amplitudes too: where the exact motion is at rest a relative error of tanh HB is undefined
+    columns.push_back("Z_m_exact_" + m.key());
+    columns.push_back("Z_m_hb_" + m.key());
+    columns.push_back("Z_m_" + mhb.key + "_" + m.key());
+    columns.push_back("Z_rel_error_" + mhb.key + "_" + m.key());
+    columns.push_back("P_rel_error_" + mhb.key + "_" + m.key());
+    columns.push_back("stick_fraction_" + mhb.key + "_" + m.key());
+  }
+  std::ostringstream text;
+  CsvWriter csv(text, columns);
+  for (bool level : {false, true}) {
+    auto sweep = [level](const MethodRun& run, std::size_t i) -> const std::vector<SweepPoint>& {
+      return level ? run.models[i].level : run.models[i].frequency;
     };
-    rows(false);
-    rows(true);
-    write_file_atomically(dir / "hb_error.csv", text.str());
-
-    std::vector<Panel> panels(2);
-    for (int level = 0; level < 2; ++level) {
-      Panel& pl = panels[std::size_t(level)];
-      pl.title = level ? "(b) over Y at resonance, with friction" : "(a) over {/Symbol W} at Y = Ymax, with friction";
-      pl.xlabel = level ? "base amplitude Y [m]" : "{/Symbol W} = {/Symbol w}/{/Symbol w}_n";
-      pl.ylabel = "HB error relative to exact time integration [%]";
-      std::ostringstream extra;
-      extra << "set yrange [-105:60]\nset key bottom right font ',10'\n";
-      if (level) {
-        pl.logx = true;  // spreads out the region between the two thresholds
-        extra << "set xrange [0.002:0.3]\n";
-        extra << "set arrow from " << p.fs / (p.m * p.wn * p.wn) << ",-105 to " << p.fs / (p.m * p.wn * p.wn)
-              << ",60 nohead dt 3 lc rgb 'gray30'\n";
-        extra << "set arrow from " << 4 * p.fs / (pi * p.m * p.wn * p.wn) << ",-105 to "
-              << 4 * p.fs / (pi * p.m * p.wn * p.wn) << ",60 nohead dt 2 lc rgb 'gray30'\n";
-        extra << "set label 'm{/Symbol w}^2Y = fs' at " << p.fs / (p.m * p.wn * p.wn) << ",50 right offset -0.5,0\n";
-        extra << "set label 'HB threshold 4fs/{/Symbol p}' at " << 4 * p.fs / (pi * p.m * p.wn * p.wn)
-              << ",40 left offset 0.5,0\n";
+    for (std::size_t r = 0; r < sweep(exact, 0).size(); ++r) {
+      std::vector<double> row = {sweep(exact, 0)[r].Omega, sweep(exact, 0)[r].Y};
+      for (std::size_t i = 0; i < s.models.size(); ++i) {
+        const SweepPoint &a = sweep(hb, i)[r], &e = sweep(exact, i)[r], &h = sweep(mhb, i)[r];
+        for (double v : {relative_error(a.Z, e.Z), relative_error(a.P_harvest, e.P_harvest), e.stick_fraction, e.Z,
+                         a.Z, h.Z, relative_error(h.Z, e.Z), relative_error(h.P_harvest, e.P_harvest),
+                         h.stick_fraction})
+          row.push_back(v);
       }
-      pl.extra = extra.str();
-      for (int i = 3; i < 6; ++i)
-        for (int quantity = 0; quantity < 2; ++quantity) {
-          Series s;
-          s.title = models[std::size_t(i)].name() + (quantity ? ": P" : ": Z");
-          const auto& a = level ? hb.models[std::size_t(i)].level : hb.models[std::size_t(i)].frequency;
-          const auto& e = level ? exact.models[std::size_t(i)].level : exact.models[std::size_t(i)].frequency;
-          for (std::size_t r = 0; r < a.size(); ++r) {
-            s.x.push_back(level ? a[r].Y : a[r].Omega);
-            s.y.push_back(100.0 * relative_error(quantity ? a[r].P_harvest : a[r].Z, quantity ? e[r].P_harvest : e[r].Z));
-          }
-          s.style = std::string(quantity ? "lines dt 2 lw 2" : "lines lw 2") + " lc rgb '" + colour(i) + "'";
-          pl.series.push_back(std::move(s));
-        }
+      csv.row(row);
     }
-    plot_png(dir / "hb_error.png", panels, 1400, 560);
   }
+  write_file_atomically(dir / "hb_error.csv", text.str());
+}
 
-  // Compact table at round points (computed afresh, not read off the grids).
-  const std::vector<double> table_Omegas = {0.2, 0.3, 0.5, 0.7, 0.9, 1.0, 1.2, 1.5, 2.0, 3.0};
-  const double Yb = p.fs / (p.m * p.wn * p.wn), Yhb = 4 * p.fs / (pi * p.m * p.wn * p.wn);
-  const std::vector<double> table_Ys = {1.05 * Yb, 0.5 * (Yb + Yhb), 0.99 * Yhb, 1.1 * Yhb, 1.5 * Yhb,
-                                        0.1, p.Ymax};
+/// The gnuplot ranges, key and (over Y) threshold markers of an hb_error.png panel.
+inline std::string hb_error_panel_extra(const paper::Section2Parameters& p, bool level) {
+  std::ostringstream extra;
+  extra << "set yrange [-105:60]\nset key bottom right font ',10'\n";
+  if (!level) return extra.str();
+  const Thresholds th = thresholds(p);
+  extra << "set xrange [0.002:0.3]\n";
+  extra << "set arrow from " << th.exact << ",-105 to " << th.exact << ",60 nohead dt 3 lc rgb 'gray30'\n";
+  extra << "set arrow from " << th.hb << ",-105 to " << th.hb << ",60 nohead dt 2 lc rgb 'gray30'\n";
+  extra << "set label 'm{/Symbol w}^2Y = fs' at " << th.exact << ",50 right offset -0.5,0\n";
+  extra << "set label 'HB threshold 4fs/{/Symbol p}' at " << th.hb << ",40 left offset 0.5,0\n";
+  return extra.str();
+}
+
+/// hb_error.png: the HB errors in Z and P of the friction models, over Omega and over Y.
+inline void plot_hb_error(const std::filesystem::path& dir, const Section2& s) {
+  std::vector<Panel> panels(2);
+  for (int level = 0; level < 2; ++level) {
+    Panel& pl = panels[std::size_t(level)];
+    pl.title = level ? "(b) over Y at resonance, with friction" : "(a) over {/Symbol W} at Y = Ymax, with friction";
+    pl.xlabel = level ? "base amplitude Y [m]" : "{/Symbol W} = {/Symbol w}/{/Symbol w}_n";
+    pl.ylabel = "HB error relative to exact time integration [%]";
+    pl.logx = level;  // over Y: spreads out the region between the two thresholds
+    pl.extra = hb_error_panel_extra(s.p, level);
+    for (std::size_t i = 3; i < 6; ++i)
+      for (int quantity = 0; quantity < 2; ++quantity) {
+        Series series;
+        series.title = s.models[i].name() + (quantity ? ": P" : ": Z");
+        const auto& a = level ? s.hb().models[i].level : s.hb().models[i].frequency;
+        const auto& e = level ? s.exact().models[i].level : s.exact().models[i].frequency;
+        for (std::size_t r = 0; r < a.size(); ++r) {
+          series.x.push_back(level ? a[r].Y : a[r].Omega);
+          series.y.push_back(100.0 * relative_error(quantity ? a[r].P_harvest : a[r].Z, quantity ? e[r].P_harvest : e[r].Z));
+        }
+        series.style = std::string(quantity ? "lines dt 2 lw 2" : "lines lw 2") + " lc rgb '" + colour(int(i)) + "'";
+        pl.series.push_back(std::move(series));
+      }
+  }
+  plot_png(dir / "hb_error.png", panels, 1400, 560);
+}
+
+/// One error table in Markdown: header, then a row per point with Z, P and H = .. Z errors and stick.
+inline void error_table_markdown(const Section2& s, const ErrorTable& t, std::ostream& md) {
+  const paper::Section2Parameters& p = s.p;
+  const Thresholds th = thresholds(p);
+  md << (t.level ? "\nOver Y at resonance (Omega = 1); m wn^2 Y = fs at Y = " + fixed(th.exact, 4) +
+                       " m, HB threshold 4 fs/pi at Y = " + fixed(th.hb, 4) + " m:\n\n"
+                 : "Over Omega at Y = Ymax = 0.246 m:\n\n");
+  md << (t.level ? "| Y [m] |" : "| Omega |");
+  for (std::size_t i = 3; i < 6; ++i) md << " " << s.models[i].name() << ": Z | P | H = " << s.H << " Z | stick |";
+  md << "\n|---|";
+  for (int i = 3; i < 6; ++i) md << "---|---|---|---|";
+  md << "\n";
+  for (std::size_t r = 0; r < t.wY.size(); ++r) {
+    md << "| " << (t.level ? fixed(t.wY[r].second, 4) : fixed(t.wY[r].first / p.wn, 1)) << " |";
+    for (std::size_t i = 3; i < 6; ++i) {
+      const SweepPoint &a = t.hb[i][r], &e = t.exact[i][r], &h = t.mhb[i][r];
+      if (e.Z == 0.0) {
+        // exact motion at rest: first-harmonic HB is at rest too below its higher threshold,
+        // and exact-friction multi-harmonic HB holds the mass (or says how far it creeps)
+        md << " rest | rest | " << (h.moving ? "moves" : "rest") << " | 1.00 |";
+        continue;
+      }
+      md << " " << percent(relative_error(a.Z, e.Z)) << " | " << percent(relative_error(a.P_harvest, e.P_harvest))
+         << " | " << percent(relative_error(h.Z, e.Z)) << " | " << fixed(e.stick_fraction, 2) << " |";
+    }
+    md << "\n";
+  }
+}
+
+/// hb_error.md: both error tables with their legend.
+inline std::string hb_error_markdown(const Section2& s, const std::vector<ErrorTable>& tables) {
   std::ostringstream md;
   md << "HB = first-harmonic harmonic balance (the paper's eq. 5); exact = time integration with exact stick-slip. "
         "Signed relative error of HB in Z and in the average harvested power P; -100% means HB predicts no motion "
-        "where the exact motion sticks and slips. 'H = " + H + " Z': the same for multi-harmonic HB with " + H +
+        "where the exact motion sticks and slips. 'H = " + s.H + " Z': the same for multi-harmonic HB with " + s.H +
         " harmonics and exact stick-slip friction (dynamic Lagrangian), for comparison.\n\n";
-  for (int level = 0; level < 2; ++level) {
-    std::vector<std::pair<double, double>> wY;
-    if (level) for (double y : table_Ys) wY.emplace_back(p.wn, y);
-    else for (double o : table_Omegas) wY.emplace_back(o * p.wn, p.Ymax);
-    md << (level ? "\nOver Y at resonance (Omega = 1); m wn^2 Y = fs at Y = " + fixed(Yb, 4) +
-                       " m, HB threshold 4 fs/pi at Y = " + fixed(Yhb, 4) + " m:\n\n"
-                 : "Over Omega at Y = Ymax = 0.246 m:\n\n");
-    md << (level ? "| Y [m] |" : "| Omega |");
-    for (int i = 3; i < 6; ++i) md << " " << models[std::size_t(i)].name() << ": Z | P | H = " << H << " Z | stick |";
-    md << "\n|---|";
-    for (int i = 3; i < 6; ++i) md << "---|---|---|---|";
-    md << "\n";
-    std::vector<std::vector<SweepPoint>> a(6), e(6), h(6);
-    for (int i = 3; i < 6; ++i) {
-      const SweepOscillator base = oscillator_of(p, models[std::size_t(i)]);
-      a[std::size_t(i)] = run_sweep(base, wY, hb.method, opt.threads, opt.accuracy, "hb error table");
-      e[std::size_t(i)] = run_sweep(base, wY, exact.method, opt.threads, opt.accuracy, "hb error table");
-      h[std::size_t(i)] = run_sweep(base, wY, mhb.method, opt.threads, opt.accuracy, "hb error table");
-    }
-    for (std::size_t r = 0; r < wY.size(); ++r) {
-      md << "| " << (level ? fixed(wY[r].second, 4) : fixed(wY[r].first / p.wn, 1)) << " |";
-      for (std::size_t i = 3; i < 6; ++i) {
-        if (e[i][r].Z == 0.0) {
-          // exact motion at rest: first-harmonic HB is at rest too below its higher threshold,
-          // and exact-friction multi-harmonic HB holds the mass (or says how far it creeps)
-          md << " rest | rest | " << (h[i][r].moving ? "moves" : "rest") << " | 1.00 |";
-          continue;
-        }
-        md << " " << percent(relative_error(a[i][r].Z, e[i][r].Z)) << " | "
-           << percent(relative_error(a[i][r].P_harvest, e[i][r].P_harvest)) << " | "
-           << percent(relative_error(h[i][r].Z, e[i][r].Z)) << " | " << fixed(e[i][r].stick_fraction, 2) << " |";
-      }
-      md << "\n";
-    }
-  }
+  for (const ErrorTable& t : tables) error_table_markdown(s, t, md);
   md << "\n('stick' = fraction of the period the exact motion spends stuck; 'rest' = first-harmonic HB and the "
         "exact motion both at rest.)\n";
-  write_file_atomically(dir / "hb_error.md", md.str());
-  out << "\n## Where first-harmonic HB is wrong (hb_error.csv, hb_error.png)\n\n" << md.str();
+  return md.str();
+}
 
-  // ---- summary ----
+/// The model that harvests the most at Y = Ymax/4 (resonance) among no-friction (0) or friction (1) models.
+inline std::string most_harvesting_model(const Section2& s, int panel) {
+  std::size_t arg = 0;
+  double best_P = -1;
+  for (int i = 3 * panel; i < 3 * panel + 3; ++i) {
+    const double P = s.exact().models[std::size_t(i)].level[s.Ys.size() / 4].P_harvest;
+    if (P > best_P) best_P = P, arg = std::size_t(i);
+  }
+  return s.models[arg].name();
+}
+
+inline void print_summary(const Section2& s, const PaperOptions& opt, const std::filesystem::path& dir,
+                          double seconds, std::ostream& out) {
+  const Thresholds th = thresholds(s.p);
   out << "\n## Summary\n\n";
   out << "- All six models reach Z = Zmax = 1 m at (wn, Ymax) by construction (first-harmonic HB); exact time "
          "integration there gives Z =";
-  for (std::size_t i = 0; i < models.size(); ++i) {
-    const SweepPoint& pt = exact.models[i].level.back();
-    out << (i ? ", " : " ") << fixed(pt.Z, 4) << " (" << models[i].name() << ")";
-  }
+  for (std::size_t i = 0; i < s.models.size(); ++i)
+    out << (i ? ", " : " ") << fixed(s.exact().models[i].level.back().Z, 4) << " (" << s.models[i].name() << ")";
   out << " m.\n";
-  auto best = [&](int panel) {
-    std::size_t arg = 0;
-    double best_P = -1;
-    for (int i = 3 * panel; i < 3 * panel + 3; ++i) {
-      const double P = exact.models[std::size_t(i)].level[Ys.size() / 4].P_harvest;
-      if (P > best_P) best_P = P, arg = std::size_t(i);
-    }
-    return models[arg].name();
-  };
-  out << "- At Y = Ymax/4 (resonance) the most harvested power comes from: " << best(0) << " (no friction), "
-      << best(1) << " (with friction)"
-      << (best(0) == "Cubic" && best(1) == "Cub + Coulomb" ? ", as the paper reports (cubic damping is the most efficient)"
-                                                           : ", which differs from the paper (it reports the cubic model)")
+  const std::string best0 = most_harvesting_model(s, 0), best1 = most_harvesting_model(s, 1);
+  out << "- At Y = Ymax/4 (resonance) the most harvested power comes from: " << best0 << " (no friction), " << best1
+      << " (with friction)"
+      << (best0 == "Cubic" && best1 == "Cub + Coulomb" ? ", as the paper reports (cubic damping is the most efficient)"
+                                                      : ", which differs from the paper (it reports the cubic model)")
       << ".\n";
   out << "- Coulomb loss: the library computes P_loss = 2 fs Z w / pi, the value of the integral in eq. 7; eq. 7 "
          "prints 4 fs Z w / pi, a factor 2 too large.\n";
   out << "- With friction, HB has no motion below m w^2 Y = 4 fs / pi, but the exact motion starts (stick-slip) "
          "at m w^2 Y = fs; at resonance that is Y = "
-      << fixed(Yb, 4) << " m vs " << fixed(Yhb, 4) << " m (paper: 'Z starts to be negative').\n";
-  for (std::size_t r = 0; r < runs.size(); ++r)
-    out << "- " << runs[r].label << ": " << 6 * (Omegas.size() + Ys.size()) << " steady states in "
-        << fixed(seconds[r], 2) << " s on " << opt.threads << " threads.\n";
-  out << "- Section 2 total " << fixed(std::chrono::duration<double>(clock::now() - start).count(), 1)
-      << " s; files in " << dir.string()
+      << fixed(th.exact, 4) << " m vs " << fixed(th.hb, 4) << " m (paper: 'Z starts to be negative').\n";
+  for (const MethodRun& run : s.runs)
+    out << "- " << run.label << ": " << 6 * (s.Omegas.size() + s.Ys.size()) << " steady states in "
+        << fixed(run.seconds, 2) << " s on " << opt.threads << " threads.\n";
+  out << "- Section 2 total " << fixed(seconds, 1) << " s; files in " << dir.string()
       << ": table3.csv table4.csv fig2a..fig5b.csv fig2..fig5.png hb_error.csv hb_error.md hb_error.png\n";
+}
+
+/// Section 2 job: tables, fig2a..fig5b (CSV) + fig2..fig5 (PNG), hb_error.{csv,md,png}. Every
+/// sweep runs before the first file is written.
+inline void run_section2(const std::filesystem::path& dir, const PaperOptions& opt, std::ostream& out) {
+  const auto start = std::chrono::steady_clock::now();
+  const Section2 s = compute_section2(opt);
+  const std::vector<ErrorTable> error_tables = {compute_error_table(s, false, opt), compute_error_table(s, true, opt)};
+  print_parameters(s.p, out);
+  tables(dir, s.p, out);
+  print_calibration_rule(s.p, out);
+  write_figures(dir, s);
+  write_hb_error_csv(dir, s);
+  plot_hb_error(dir, s);
+  const std::string md = hb_error_markdown(s, error_tables);
+  write_file_atomically(dir / "hb_error.md", md);
+  out << "\n## Where first-harmonic HB is wrong (hb_error.csv, hb_error.png)\n\n" << md;
+  print_summary(s, opt, dir, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), out);
 }
 
 }  // namespace section2
