@@ -15,7 +15,9 @@
 #include <array>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "dataset.hpp"
@@ -90,6 +92,110 @@ std::vector<std::array<double, 2>> noise_floors(const Model& model, const DataSe
   return out;
 }
 
+namespace detail {
+
+/// Rms of z_sim - z over the samples of `segs`.
+inline double segments_output_rms(const DataSet& d, const Evaluation& ev, const std::vector<Segment>& segs) {
+  double ss = 0, n = 0;
+  for (const Segment& s : segs)
+    for (std::size_t i = s.begin; i < s.end; ++i) ss += std::pow(ev.simulated[s.record].z[i] - d.records[s.record].z[i], 2), n += 1;
+  return n > 0 ? std::sqrt(ss / n) : 0.0;
+}
+
+/// The steady part of segment s, [lo, hi): its second half inside the filter edges, cut to a whole
+/// number of periods when it spans more than one; none when too short to diagnose.
+inline std::optional<std::pair<std::size_t, std::size_t>> steady_part(const Segment& s, const Record& rec,
+                                                                      const PreparedRecord& p) {
+  const std::size_t hi0 = std::min(s.end, p.z.size() - p.edge);
+  const std::size_t lo = std::max(p.edge, s.begin + (s.end - s.begin) / 2);
+  if (hi0 <= lo + 8) return std::nullopt;
+  const double T = 1.0 / p.f0;
+  const double span = rec.t[hi0 - 1] - rec.t[lo];
+  std::size_t hi = hi0;
+  if (span > T) {
+    const double whole = std::floor(span / T) * T;
+    while (hi > lo + 8 && rec.t[hi - 1] - rec.t[lo] > whole) --hi;
+  }
+  return std::make_pair(lo, hi);
+}
+
+/// The force residual's energy pooled over the records: all of it, near velocity reversals, near
+/// displacement extremes, and its odd and even harmonic energy.
+struct ResidualPool {
+  double e_all = 0, n_all = 0, e_rev = 0, n_rev = 0, e_ext = 0, n_ext = 0, odd2 = 0, even2 = 0;
+};
+
+/// On the steady part [lo, hi) of one record: the equivalent stiffness and damping (least squares of
+/// drive - M a on z, v and 1) and the force residual's harmonics, pooling its energy into `pool`.
+template <class Model>
+void diagnose_steady_part(const Model& model, const DataSet& d, std::size_t record, std::size_t lo, std::size_t hi,
+                          RecordDiagnosis& rd, ResidualPool& pool) {
+  const Record& rec = d.records[record];
+  const PreparedRecord& p = d.prepared[record];
+  const std::size_t n = hi - lo;
+  // the laws' forces along the record (laws with internal states: from their state history)
+  const std::vector<double> laws = model.total_force_along(rec.t, p.z, p.v);
+  double zmin = 1e300, zmax = -1e300, vmax = 0, zmean = 0;
+  for (std::size_t i = lo; i < hi; ++i) {
+    zmin = std::min(zmin, p.z[i]);
+    zmax = std::max(zmax, p.z[i]);
+    vmax = std::max(vmax, std::abs(p.v[i]));
+    zmean += p.z[i];
+  }
+  zmean /= double(n);
+  rd.amplitude_m = 0.5 * (zmax - zmin);
+  const double zhalf = std::max(zmax - zmean, zmean - zmin);
+  Eigen::MatrixXd A(Eigen::Index(n), 3);
+  Eigen::VectorXd b = Eigen::VectorXd::Zero(Eigen::Index(n));
+  const double w = 2 * pi * p.f0;
+  std::vector<double> cs(6, 0.0), sn(6, 0.0);
+  for (std::size_t i = lo; i < hi; ++i) {
+    const Eigen::Index k = Eigen::Index(i - lo);
+    A(k, 0) = p.z[i];
+    A(k, 1) = p.v[i];
+    A(k, 2) = 1.0;
+    b[k] = drive_force(d, record, i) - model.M * p.a[i];
+    const double e = b[k] - laws[i];
+    for (int h = 0; h < 6; ++h) {
+      cs[std::size_t(h)] += e * std::cos(h * w * rec.t[i]);
+      sn[std::size_t(h)] += e * std::sin(h * w * rec.t[i]);
+    }
+    const bool reversal = std::abs(p.v[i]) < 0.1 * vmax, extreme = std::abs(p.z[i] - zmean) > 0.8 * zhalf;
+    pool.e_all += e * e; pool.n_all += 1;
+    if (reversal) pool.e_rev += e * e, pool.n_rev += 1;
+    if (extreme) pool.e_ext += e * e, pool.n_ext += 1;
+  }
+  const Eigen::Vector3d x = A.colPivHouseholderQr().solve(b);
+  rd.k_eq = x[0];
+  rd.c_eq = x[1];
+  for (int h = 0; h < 6; ++h)
+    rd.harmonic_N[h] = (h == 0 ? 1.0 : 2.0) * std::hypot(cs[std::size_t(h)], sn[std::size_t(h)]) / double(n);
+  rd.harmonic_N[0] = std::abs(cs[0]) / double(n);
+  rd.odd_N = std::hypot(rd.harmonic_N[3], rd.harmonic_N[5]);
+  rd.even_N = std::sqrt(rd.harmonic_N[0] * rd.harmonic_N[0] + rd.harmonic_N[2] * rd.harmonic_N[2] +
+                        rd.harmonic_N[4] * rd.harmonic_N[4]);
+  pool.odd2 += rd.odd_N * rd.odd_N;
+  pool.even2 += rd.even_N * rd.even_N;
+}
+
+/// The pooled residual shares and how k_eq and c_eq change from the smallest to the largest amplitude.
+inline void pooled_diagnosis(const ResidualPool& pool, Diagnosis& g) {
+  g.force_residual_rms_N = pool.n_all > 0 ? std::sqrt(pool.e_all / pool.n_all) : 0.0;
+  if (pool.odd2 + pool.even2 > 0) g.odd_fraction = pool.odd2 / (pool.odd2 + pool.even2);
+  if (pool.e_all > 0 && pool.n_rev > 0) g.reversal_concentration = (pool.e_rev / pool.e_all) / (pool.n_rev / pool.n_all);
+  if (pool.e_all > 0 && pool.n_ext > 0) g.extreme_concentration = (pool.e_ext / pool.e_all) / (pool.n_ext / pool.n_all);
+  if (g.records.size() < 2) return;
+  auto by_amplitude = [](const RecordDiagnosis& a, const RecordDiagnosis& b) { return a.amplitude_m < b.amplitude_m; };
+  const auto lo = std::min_element(g.records.begin(), g.records.end(), by_amplitude);
+  const auto hi = std::max_element(g.records.begin(), g.records.end(), by_amplitude);
+  if (hi->amplitude_m > 1.2 * lo->amplitude_m) {
+    if (lo->k_eq != 0) g.k_eq_change_percent = 100 * (hi->k_eq - lo->k_eq) / std::abs(lo->k_eq);
+    if (lo->c_eq != 0) g.c_eq_change_percent = 100 * (hi->c_eq - lo->c_eq) / std::abs(lo->c_eq);
+  }
+}
+
+}  // namespace detail
+
 /// Diagnoses `model` on `segments` (the training ones by default); `ev` is its evaluation on the data set.
 template <class Model>
 Diagnosis diagnose(const Model& model, const DataSet& d, const Evaluation& ev, const std::vector<Segment>* segments = nullptr,
@@ -97,102 +203,25 @@ Diagnosis diagnose(const Model& model, const DataSet& d, const Evaluation& ev, c
   const std::vector<Segment>& segs = segments ? *segments : d.train;
   Diagnosis g;
   const auto floors = noise_floors(model, d, ev, segs, g, threads);
-  {
-    double ss = 0, n = 0;
-    for (const Segment& s : segs)
-      for (std::size_t i = s.begin; i < s.end; ++i) ss += std::pow(ev.simulated[s.record].z[i] - d.records[s.record].z[i], 2), n += 1;
-    g.output_residual_rms_m = n > 0 ? std::sqrt(ss / n) : 0.0;
-  }
+  g.output_residual_rms_m = detail::segments_output_rms(d, ev, segs);
   g.residual_to_noise = g.noise_floor_m > 0 ? g.output_residual_rms_m / g.noise_floor_m : 0.0;
-  double e_all = 0, n_all = 0, e_rev = 0, n_rev = 0, e_ext = 0, n_ext = 0, odd2 = 0, even2 = 0;
+  detail::ResidualPool pool;
   for (std::size_t k = 0; k < segs.size(); ++k) {
     const Segment& s = segs[k];
     const Record& rec = d.records[s.record];
-    const PreparedRecord& p = d.prepared[s.record];
     RecordDiagnosis rd;
     rd.record = rec.name;
-    rd.frequency_hz = p.f0;
+    rd.frequency_hz = d.prepared[s.record].f0;
     rd.z_noise_m = floors[k][0];
     rd.input_noise_m = floors[k][1];
     rd.noise_m = std::hypot(rd.z_noise_m, rd.input_noise_m);
-    {
-      double ss = 0;
-      const auto& sim = ev.simulated[s.record];
-      for (std::size_t i = 0; i < rec.t.size(); ++i) ss += std::pow(sim.z[i] - rec.z[i], 2);
-      rd.output_residual_rms_m = std::sqrt(ss / double(rec.t.size()));
-    }
-    // steady part: the second half of the segment, a whole number of periods when periodic
-    const std::size_t hi0 = std::min(s.end, p.z.size() - p.edge);
-    std::size_t lo = std::max(p.edge, s.begin + (s.end - s.begin) / 2);
-    if (hi0 <= lo + 8) continue;
-    const double T = 1.0 / p.f0;
-    const double span = rec.t[hi0 - 1] - rec.t[lo];
-    std::size_t hi = hi0;
-    if (span > T) {
-      const double whole = std::floor(span / T) * T;
-      while (hi > lo + 8 && rec.t[hi - 1] - rec.t[lo] > whole) --hi;
-    }
-    const std::size_t n = hi - lo;
-    // the laws' forces along the record (laws with internal states: from their state history)
-    const std::vector<double> laws = model.total_force_along(rec.t, p.z, p.v);
-    double zmin = 1e300, zmax = -1e300, vmax = 0, zmean = 0;
-    for (std::size_t i = lo; i < hi; ++i) {
-      zmin = std::min(zmin, p.z[i]);
-      zmax = std::max(zmax, p.z[i]);
-      vmax = std::max(vmax, std::abs(p.v[i]));
-      zmean += p.z[i];
-    }
-    zmean /= double(n);
-    rd.amplitude_m = 0.5 * (zmax - zmin);
-    const double zhalf = std::max(zmax - zmean, zmean - zmin);
-    Eigen::MatrixXd A(Eigen::Index(n), 3);
-    Eigen::VectorXd b = Eigen::VectorXd::Zero(Eigen::Index(n));
-    const double w = 2 * pi * p.f0;
-    std::vector<double> cs(6, 0.0), sn(6, 0.0);
-    for (std::size_t i = lo; i < hi; ++i) {
-      const Eigen::Index k = Eigen::Index(i - lo);
-      const double drive = drive_force(d, s.record, i);
-      A(k, 0) = p.z[i];
-      A(k, 1) = p.v[i];
-      A(k, 2) = 1.0;
-      b[k] = drive - model.M * p.a[i];
-      const double e = b[k] - laws[i];
-      for (int h = 0; h < 6; ++h) {
-        cs[std::size_t(h)] += e * std::cos(h * w * rec.t[i]);
-        sn[std::size_t(h)] += e * std::sin(h * w * rec.t[i]);
-      }
-      const bool reversal = std::abs(p.v[i]) < 0.1 * vmax, extreme = std::abs(p.z[i] - zmean) > 0.8 * zhalf;
-      e_all += e * e; n_all += 1;
-      if (reversal) e_rev += e * e, n_rev += 1;
-      if (extreme) e_ext += e * e, n_ext += 1;
-    }
-    const Eigen::Vector3d x = A.colPivHouseholderQr().solve(b);
-    rd.k_eq = x[0];
-    rd.c_eq = x[1];
-    for (int h = 0; h < 6; ++h)
-      rd.harmonic_N[h] = (h == 0 ? 1.0 : 2.0) * std::hypot(cs[std::size_t(h)], sn[std::size_t(h)]) / double(n);
-    rd.harmonic_N[0] = std::abs(cs[0]) / double(n);
-    rd.odd_N = std::hypot(rd.harmonic_N[3], rd.harmonic_N[5]);
-    rd.even_N = std::sqrt(rd.harmonic_N[0] * rd.harmonic_N[0] + rd.harmonic_N[2] * rd.harmonic_N[2] +
-                          rd.harmonic_N[4] * rd.harmonic_N[4]);
-    odd2 += rd.odd_N * rd.odd_N;
-    even2 += rd.even_N * rd.even_N;
+    rd.output_residual_rms_m = detail::segments_output_rms(d, ev, {Segment{s.record, 0, rec.t.size()}});
+    const auto steady = detail::steady_part(s, rec, d.prepared[s.record]);
+    if (!steady) continue;
+    detail::diagnose_steady_part(model, d, s.record, steady->first, steady->second, rd, pool);
     g.records.push_back(rd);
   }
-  g.force_residual_rms_N = n_all > 0 ? std::sqrt(e_all / n_all) : 0.0;
-  if (odd2 + even2 > 0) g.odd_fraction = odd2 / (odd2 + even2);
-  if (e_all > 0 && n_rev > 0) g.reversal_concentration = (e_rev / e_all) / (n_rev / n_all);
-  if (e_all > 0 && n_ext > 0) g.extreme_concentration = (e_ext / e_all) / (n_ext / n_all);
-  if (g.records.size() >= 2) {
-    auto lo = std::min_element(g.records.begin(), g.records.end(),
-                               [](const auto& a, const auto& b) { return a.amplitude_m < b.amplitude_m; });
-    auto hi = std::max_element(g.records.begin(), g.records.end(),
-                               [](const auto& a, const auto& b) { return a.amplitude_m < b.amplitude_m; });
-    if (hi->amplitude_m > 1.2 * lo->amplitude_m) {
-      if (lo->k_eq != 0) g.k_eq_change_percent = 100 * (hi->k_eq - lo->k_eq) / std::abs(lo->k_eq);
-      if (lo->c_eq != 0) g.c_eq_change_percent = 100 * (hi->c_eq - lo->c_eq) / std::abs(lo->c_eq);
-    }
-  }
+  detail::pooled_diagnosis(pool, g);
   return g;
 }
 
