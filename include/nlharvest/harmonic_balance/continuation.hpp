@@ -20,6 +20,7 @@
 // at the predicted parameter (MultiHarmonicSolver::eps_for), and frozen during
 // that corrector; every point records the eps it solves exactly.
 #pragma once
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 #include <string>
@@ -62,6 +63,12 @@ struct ContinuationOptions {
 
 namespace detail {
 
+template <class Solver>
+void set_continuation_parameter(Solver& solver, ContinuationParameter p, double value) {
+  if (p == ContinuationParameter::frequency) solver.set_frequency(value);
+  else solver.set_amplitude(value);
+}
+
 template <class Osc>
 class Continuation {
  public:
@@ -72,6 +79,60 @@ class Continuation {
   }
 
   std::vector<PeriodicSolution> run(double from, double to, const Eigen::VectorXd* guess) {
+    set_interval(from, to);
+    const double direction = to > from ? 1.0 : -1.0;
+    std::vector<PeriodicSolution> branch;
+    Eigen::VectorXd x, tx;
+    double lambda = from, tl = direction;
+    branch.push_back(first_point(guess, direction, x, tx, tl));
+    double ds = options_.initial_step, s = 0.0;
+    while (int(branch.size()) < options_.max_points) {
+      if (solver_.has_active_friction()) {  // eps at the predicted parameter, frozen for this step
+        const double predicted = lambda + ds * tl;
+        set_param(predicted > 0 ? predicted : lambda);
+        solver_.set_eps(solver_.eps_for(x));
+      }
+      Eigen::VectorXd xn, txn;
+      double ln = 0.0, tln = 0.0, residual = 0.0;
+      int iterations = 0;
+      if (!step(x, lambda, tx, tl, ds, xn, ln, txn, tln, iterations, residual)) {
+        ds *= 0.5;
+        if (ds < options_.min_step) fail(lambda, "the corrector failed even at the smallest step (min_step)");
+        continue;
+      }
+      // reject sharp turns: they mean a step over a fold or onto another branch
+      if (turns_sharply(tx, tl, txn, tln) && ds > options_.min_step) {
+        ds = std::max(0.5 * ds, options_.min_step);
+        continue;
+      }
+      if ((ln - to) * direction >= 0.0) {  // end of the interval: the last point exactly at `to`
+        branch.push_back(point_at_end(x, lambda, xn, ln, tln, s, ds));
+        return branch;
+      }
+      if ((ln - from) * direction < -0.05 * lscale_)
+        fail(ln, "the branch turned back and left the interval: it does not connect the start to the end");
+      if (options_.locate_turning_points && tl * tln < 0.0) {  // turning point between the two points?
+        PeriodicSolution fold;
+        if (locate_turning_point(x, lambda, tx, tl, ds, tln, fold, s)) branch.push_back(fold);
+      }
+      set_param(ln);
+      s += ds;
+      branch.push_back(solver_.describe(xn, iterations, residual));
+      branch.back().arclength = s;
+      branch.back().dparam_ds = tln;
+      x = xn;
+      lambda = ln;
+      xscale_ = std::max(xscale_, x.norm());
+      tx = txn;
+      tl = tln;
+      normalise(tx, tl);
+      ds = adapted_step(ds, iterations);
+    }
+    fail(lambda, "max_points was reached before the end of the interval (raise max_points or max_step)");
+  }
+
+ private:
+  void set_interval(double from, double to) {
     const char* pname = to_string(param_);
     require_finite(pname, from);
     require_finite(pname, to);
@@ -85,89 +146,44 @@ class Continuation {
     from_ = from;
     to_ = to;
     lscale_ = std::abs(to - from);
-    const double direction = to > from ? 1.0 : -1.0;
-
-    set_param(from);
-    std::vector<PeriodicSolution> branch;
+  }
+  // The solution at `from` (from `guess` when given) and its unit tangent (x, tx, tl), oriented towards `to`.
+  PeriodicSolution first_point(const Eigen::VectorXd* guess, double direction, Eigen::VectorXd& x,
+                               Eigen::VectorXd& tx, double& tl) {
+    set_param(from_);
     PeriodicSolution first = guess ? solver_.solve(*guess) : solver_.solve();
-    Eigen::VectorXd x = first.coefficients;
-    double lambda = from;
+    x = first.coefficients;
     xscale_ = std::max(x.norm(), displacement_floor());
-    // initial tangent: [J, R_l; 0, 1] t = [0; 1], oriented towards `to`
-    Eigen::VectorXd tx(n_);
-    double tl = direction;
+    // initial tangent: [J, R_l; 0, 1] t = [0; 1]
     solver_.evaluate(x, true);
     Eigen::MatrixXd J = solver_.jacobian();
     J(0, 0) += solver_.constant_term_floor();
     tx = J.partialPivLu().solve(-dR_dl()) * direction;
+    tl = direction;
     normalise(tx, tl);
     first.dparam_ds = tl;
-    branch.push_back(first);
-
-    double ds = options_.initial_step, s = 0.0;
-    while (int(branch.size()) < options_.max_points) {
-      if (solver_.has_active_friction()) {  // eps at the predicted parameter, frozen for this step
-        const double predicted = lambda + ds * tl;
-        set_param(predicted > 0 ? predicted : lambda);
-        solver_.set_eps(solver_.eps_for(x));
-      }
-      Eigen::VectorXd xn;
-      double ln = 0.0, tln = 0.0;
-      Eigen::VectorXd txn;
-      int iterations = 0;
-      double residual = 0.0;
-      if (!step(x, lambda, tx, tl, ds, xn, ln, txn, tln, iterations, residual)) {
-        ds *= 0.5;
-        if (ds < options_.min_step) fail(lambda, "the corrector failed even at the smallest step (min_step)");
-        continue;
-      }
-      // reject sharp turns: they mean a step over a fold or onto another branch
-      const double cosang = weighted_dot(tx, tl, txn, tln);
-      if (std::acos(std::clamp(cosang, -1.0, 1.0)) > options_.max_angle && ds > options_.min_step) {
-        ds = std::max(0.5 * ds, options_.min_step);
-        continue;
-      }
-      // end of the interval: the last point exactly at `to`
-      if ((ln - to) * direction >= 0.0) {
-        const double a = (to - lambda) / (ln - lambda);
-        set_param(to);
-        PeriodicSolution last = solver_.newton(x + a * (xn - x));
-        last.arclength = s + a * ds;
-        last.dparam_ds = tln;
-        branch.push_back(last);
-        return branch;
-      }
-      if ((ln - from) * direction < -0.05 * lscale_)
-        fail(ln, "the branch turned back and left the interval: it does not connect the start to the end");
-      // turning point between the two points?
-      if (options_.locate_turning_points && tl * tln < 0.0) {
-        PeriodicSolution fold;
-        if (locate_turning_point(x, lambda, tx, tl, ds, tln, fold, s)) branch.push_back(fold);
-      }
-      set_param(ln);
-      PeriodicSolution p = solver_.describe(xn, iterations, residual);
-      s += ds;
-      p.arclength = s;
-      p.dparam_ds = tln;
-      branch.push_back(p);
-      x = xn;
-      lambda = ln;
-      xscale_ = std::max(xscale_, x.norm());
-      tx = txn;
-      tl = tln;
-      normalise(tx, tl);
-      if (iterations < options_.target_iterations) ds *= 1.5;
-      else if (iterations > options_.target_iterations + 1) ds *= 0.6;
-      ds = std::clamp(ds, options_.min_step, options_.max_step);
-    }
-    fail(lambda, "max_points was reached before the end of the interval (raise max_points or max_step)");
+    return first;
   }
-
- private:
-  void set_param(double l) {
-    if (param_ == ContinuationParameter::frequency) solver_.set_frequency(l);
-    else solver_.set_amplitude(l);
+  // The point exactly at `to_`, from the step (x, l) -> (xn, ln) that passed it.
+  PeriodicSolution point_at_end(const Eigen::VectorXd& x, double l, const Eigen::VectorXd& xn, double ln, double tln,
+                                double s, double ds) {
+    const double a = (to_ - l) / (ln - l);
+    set_param(to_);
+    PeriodicSolution last = solver_.newton(x + a * (xn - x));
+    last.arclength = s + a * ds;
+    last.dparam_ds = tln;
+    return last;
   }
+  bool turns_sharply(const Eigen::VectorXd& tx, double tl, const Eigen::VectorXd& txn, double tln) const {
+    return std::acos(std::clamp(weighted_dot(tx, tl, txn, tln), -1.0, 1.0)) > options_.max_angle;
+  }
+  // the step grows when the corrector converged quickly and shrinks when it struggled
+  double adapted_step(double ds, int iterations) const {
+    if (iterations < options_.target_iterations) ds *= 1.5;
+    else if (iterations > options_.target_iterations + 1) ds *= 0.6;
+    return std::clamp(ds, options_.min_step, options_.max_step);
+  }
+  void set_param(double l) { set_continuation_parameter(solver_, param_, l); }
   const Eigen::VectorXd& dR_dl() const {
     return param_ == ContinuationParameter::frequency ? solver_.dR_dw() : solver_.dR_dY();
   }
@@ -346,10 +362,7 @@ std::vector<PeriodicSolution> sample_branch(const Osc& osc, ContinuationParamete
                                             const std::vector<double>& values,
                                             const MultiHarmonicOptions& options = {}) {
   MultiHarmonicSolver<Osc> solver(osc, options);
-  auto set = [&](double l) {
-    if (parameter == ContinuationParameter::frequency) solver.set_frequency(l);
-    else solver.set_amplitude(l);
-  };
+  auto set = [&](double l) { detail::set_continuation_parameter(solver, parameter, l); };
   std::vector<PeriodicSolution> out;
   out.reserve(values.size());
   for (double l : values) {
