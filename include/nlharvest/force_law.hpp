@@ -157,36 +157,24 @@ struct state_count_of<L, std::void_t<decltype(L::state_count)>> : std::integral_
 // Probes of the state members, evaluated with null pointers in unevaluated context only.
 inline constexpr const double* cnull = nullptr;
 inline constexpr double* mnull = nullptr;
-template <class, class = void> struct has_rest_state : std::false_type {};
+template <class, class = void> struct has_state_dynamics : std::false_type {};
 template <class L>
-struct has_rest_state<L, std::void_t<decltype(std::declval<const L&>().rest_state(mnull))>> : std::true_type {};
-template <class, class = void> struct has_state_derivative : std::false_type {};
-template <class L>
-struct has_state_derivative<L, std::void_t<decltype(std::declval<const L&>().state_derivative(0.0, 0.0, cnull, mnull))>>
-    : std::true_type {};
-template <class, class = void> struct has_state_jacobian : std::false_type {};
-template <class L>
-struct has_state_jacobian<
-    L, std::void_t<decltype(std::declval<const L&>().state_jacobian(0.0, 0.0, cnull, mnull, mnull, mnull))>>
+struct has_state_dynamics<
+    L, std::void_t<decltype(std::declval<const L&>().rest_state(mnull)),
+                   decltype(std::declval<const L&>().state_derivative(0.0, 0.0, cnull, mnull)),
+                   decltype(std::declval<const L&>().state_jacobian(0.0, 0.0, cnull, mnull, mnull, mnull))>>
     : std::true_type {};
 template <class, class = void> struct has_state_force : std::false_type {};
 template <class L>
 struct has_state_force<L, std::void_t<decltype(double(std::declval<const L&>().force(0.0, 0.0, cnull))),
                                       decltype(double(std::declval<const L&>().dforce_dz(0.0, 0.0, cnull))),
-                                      decltype(double(std::declval<const L&>().dforce_dv(0.0, 0.0, cnull)))>>
+                                      decltype(double(std::declval<const L&>().dforce_dv(0.0, 0.0, cnull))),
+                                      decltype(std::declval<const L&>().dforce_ds(0.0, 0.0, cnull, mnull))>>
     : std::true_type {};
-template <class, class = void> struct has_dforce_ds : std::false_type {};
+template <class, class = void> struct has_state_energy : std::false_type {};
 template <class L>
-struct has_dforce_ds<L, std::void_t<decltype(std::declval<const L&>().dforce_ds(0.0, 0.0, cnull, mnull))>>
-    : std::true_type {};
-template <class, class = void> struct has_stored_energy : std::false_type {};
-template <class L>
-struct has_stored_energy<L, std::void_t<decltype(double(std::declval<const L&>().stored_energy(cnull)))>>
-    : std::true_type {};
-
-template <class, class = void> struct has_sliding_state : std::false_type {};
-template <class L>
-struct has_sliding_state<L, std::void_t<decltype(std::declval<const L&>().sliding_state(0.0, 0.0, mnull))>>
+struct has_state_energy<L, std::void_t<decltype(double(std::declval<const L&>().stored_energy(cnull))),
+                                       decltype(std::declval<const L&>().sliding_state(0.0, 0.0, mnull))>>
     : std::true_type {};
 
 template <class, class = void> struct has_describing : std::false_type {};
@@ -228,9 +216,11 @@ constexpr bool check_force_law() {
   static_assert(detail::has_parameters<L>::value,
                 "A force law needs `template <class V> void parameters(V&& visit)` calling visit(name, value&, Bound) "
                 "for each parameter, so identification can vary it.");
-  static_assert(detail::has_describing<L>::value || !detail::has_mutable_describing<L>::value,
-                "A force law's describing(Z, w) must be a const member function (solvers hold laws by const "
-                "reference) and return nlh::Describing.");
+  static_assert((detail::has_describing<L>::value || !detail::has_mutable_describing<L>::value) &&
+                    (detail::has_force<L>::value || !detail::has_mutable_force<L>::value),
+                "A force law's describing(Z, w) (returning nlh::Describing) and a smooth law's force(z, v), "
+                "dforce_dz(z, v) and dforce_dv(z, v) must be const member functions: solvers hold laws by const "
+                "reference.");
   static_assert(detail::has_describing<L>::value,
                 "A force law needs `Describing describing(double Z, double w) const`, its first-harmonic "
                 "equivalent, for harmonic balance.");
@@ -238,36 +228,24 @@ constexpr bool check_force_law() {
     static_assert(!is_set_valued_v<L>,
                   "A force law with internal states (state_count > 0) is smooth: its states carry the memory a "
                   "set-valued law would need, so it must not set set_valued = true.");
-    static_assert(detail::has_rest_state<L>::value,
-                  "A force law with internal states needs `void rest_state(double* s) const`, the value of its "
-                  "states before any motion.");
-    static_assert(detail::has_state_derivative<L>::value,
-                  "A force law with internal states needs `void state_derivative(double z, double v, const double* s, "
-                  "double* ds) const`, the time derivative of its states.");
-    static_assert(detail::has_state_jacobian<L>::value,
-                  "A force law with internal states needs `void state_jacobian(double z, double v, const double* s, "
-                  "double* d_dz, double* d_dv, double* d_ds) const` (d_ds row-major N x N) for the implicit "
-                  "(BDF/Newton) integration of stiff pre-sliding.");
+    static_assert(detail::has_state_dynamics<L>::value,
+                  "A force law with internal states needs their dynamics: `void rest_state(double* s) const` (before "
+                  "any motion), `void state_derivative(double z, double v, const double* s, double* ds) const` and "
+                  "`void state_jacobian(double z, double v, const double* s, double* d_dz, double* d_dv, double* d_ds) "
+                  "const` (d_ds row-major N x N) for the implicit (BDF/Newton) integration of stiff pre-sliding.");
     static_assert(detail::has_state_force<L>::value,
-                  "A force law with internal states needs force(z, v, s), dforce_dz(z, v, s) and dforce_dv(z, v, s), "
-                  "its force as a function of the motion and of its states.");
-    static_assert(detail::has_dforce_ds<L>::value,
-                  "A force law with internal states needs `void dforce_ds(double z, double v, const double* s, "
-                  "double* df) const`, the derivative of its force with respect to each state.");
-    static_assert(detail::has_stored_energy<L>::value,
-                  "A force law with internal states needs `double stored_energy(const double* s) const`, the energy "
-                  "its states hold, so the energy balance can separate dissipation from storage.");
-    static_assert(detail::has_sliding_state<L>::value,
-                  "A force law with internal states needs `void sliding_state(double z, double v, double* s) const`, "
-                  "its states after long sliding at speed v (what inverse dynamics uses).");
+                  "A force law with internal states needs force(z, v, s), dforce_dz(z, v, s), dforce_dv(z, v, s) and "
+                  "`void dforce_ds(double z, double v, const double* s, double* df) const`: its force as a function "
+                  "of the motion and of its states, and the force's derivative with respect to each state.");
+    static_assert(detail::has_state_energy<L>::value,
+                  "A force law with internal states needs `double stored_energy(const double* s) const` (so the "
+                  "energy balance can separate dissipation from storage) and `void sliding_state(double z, double v, "
+                  "double* s) const`, its states after long sliding at speed v (what inverse dynamics uses).");
   } else if constexpr (is_set_valued_v<L>) {
     static_assert(detail::has_slip<L>::value,
                   "A set-valued force law (set_valued = true) needs slip_force, dslip_dz, dslip_dv (z, v, "
                   "direction) and stick_limit(direction) for exact stick-slip integration.");
   } else {
-    static_assert(detail::has_force<L>::value || !detail::has_mutable_force<L>::value,
-                  "A smooth force law's force(z, v), dforce_dz(z, v) and dforce_dv(z, v) must be const member "
-                  "functions: solvers hold laws by const reference.");
     static_assert(detail::has_force<L>::value,
                   "A smooth force law needs force(z, v), dforce_dz(z, v) and dforce_dv(z, v); a Coulomb-like "
                   "law sets `static constexpr bool set_valued = true` and gives slip_force instead.");
@@ -305,38 +283,29 @@ std::vector<ParameterInfo> parameter_info() {
 
 // ---- evaluation that is the same for every law ----
 
-/// Force of a set-valued law with sgn(v) replaced by tanh(v/eps); smooth laws are returned as is.
+// A set-valued law with sgn(v) replaced by tanh(v/eps): its force and derivatives (what the
+// smooth friction phase of Oscillator::forces uses).
+namespace detail {
+/// A quantity of slip direction +1 and -1 blended by s = tanh(v / eps).
+template <class OfDirection>
+double tanh_blend(double s, OfDirection&& of_direction) {
+  return 0.5 * (1.0 + s) * of_direction(+1) + 0.5 * (1.0 - s) * of_direction(-1);
+}
+}  // namespace detail
 template <class L>
 double regularised_force(const L& law, double z, double v, double eps) {
-  if constexpr (is_set_valued_v<L>) {
-    const double s = std::tanh(v / eps);
-    return 0.5 * (1.0 + s) * law.slip_force(z, v, +1) + 0.5 * (1.0 - s) * law.slip_force(z, v, -1);
-  } else {
-    (void)eps;
-    return law.force(z, v);
-  }
+  return detail::tanh_blend(std::tanh(v / eps), [&](int d) { return law.slip_force(z, v, d); });
 }
 template <class L>
 double regularised_dforce_dz(const L& law, double z, double v, double eps) {
-  if constexpr (is_set_valued_v<L>) {
-    const double s = std::tanh(v / eps);
-    return 0.5 * (1.0 + s) * law.dslip_dz(z, v, +1) + 0.5 * (1.0 - s) * law.dslip_dz(z, v, -1);
-  } else {
-    (void)eps;
-    return law.dforce_dz(z, v);
-  }
+  return detail::tanh_blend(std::tanh(v / eps), [&](int d) { return law.dslip_dz(z, v, d); });
 }
 template <class L>
 double regularised_dforce_dv(const L& law, double z, double v, double eps) {
-  if constexpr (is_set_valued_v<L>) {
-    const double s = std::tanh(v / eps);
-    const double ds = (1.0 - s * s) / eps;
-    return 0.5 * ds * (law.slip_force(z, v, +1) - law.slip_force(z, v, -1)) +
-           0.5 * (1.0 + s) * law.dslip_dv(z, v, +1) + 0.5 * (1.0 - s) * law.dslip_dv(z, v, -1);
-  } else {
-    (void)eps;
-    return law.dforce_dv(z, v);
-  }
+  const double s = std::tanh(v / eps);
+  const double ds = (1.0 - s * s) / eps;
+  return 0.5 * ds * (law.slip_force(z, v, +1) - law.slip_force(z, v, -1)) +
+         0.5 * (1.0 + s) * law.dslip_dv(z, v, +1) + 0.5 * (1.0 - s) * law.dslip_dv(z, v, -1);
 }
 
 /// Force with the exact (set-valued) sign: sgn(0) = 0 for symmetric laws. Used by
