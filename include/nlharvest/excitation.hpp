@@ -75,11 +75,16 @@ class SampledSignal {
   double operator()(double t) const {
     if (t <= t_.front()) return x_.front();
     if (t >= t_.back()) return x_.back();
+    const std::size_t i = interval(t);
+    const double s = (t - t_[i]) / (t_[i + 1] - t_[i]);
+    return x_[i] + s * (x_[i + 1] - x_[i]);
+  }
+  /// The sample interval [t_i, t_i+1) holding t, for t_begin() < t < t_end().
+  std::size_t interval(double t) const {
     std::size_t i = std::min<std::size_t>(t_.size() - 2, std::size_t((t - t_.front()) / dt_));
     while (i > 0 && t_[i] > t) --i;
     while (i + 2 < t_.size() && t_[i + 1] <= t) ++i;
-    const double s = (t - t_[i]) / (t_[i + 1] - t_[i]);
-    return x_[i] + s * (x_[i + 1] - x_[i]);
+    return i;
   }
   /// The first sample time after t (HUGE_VAL past the last): where the interpolant has a kink.
   double next_sample(double t) const {
@@ -125,12 +130,6 @@ struct SampledBaseAcceleration {
   double next_breakpoint(double t) const { return a.next_sample(t); }   // kinks of the interpolation
   void validate() const {}
 };
-
-/// Measured base displacement y(t) [m], differentiated twice on its samples.
-inline SampledBaseAcceleration base_acceleration_from_displacement(const std::vector<double>& t,
-                                                                  const std::vector<double>& y) {
-  return {SampledSignal(t, second_derivative(t, y), "base displacement")};
-}
 
 /// Measured external force on the mass F(t) [N] (force-driven rigs).
 struct SampledForce {

@@ -19,37 +19,35 @@ namespace nlh {
 
 /// A sampled signal interpolated by cubic Hermite polynomials with
 /// Catmull-Rom tangents: continuous slope, so the integrator is not forced to
-/// step at every sample kink as it is with linear interpolation (4x fewer steps
-/// on noisy measured excitations). Held constant outside the samples.
+/// step at every sample kink as it is with linear interpolation. Held constant
+/// outside the samples.
 class SmoothSignal {
  public:
   SmoothSignal() = default;
   SmoothSignal(const std::vector<double>& t, const std::vector<double>& x, const std::string& what)
-      : linear_(t, x, what), t_(t), x_(x), d_(t.size(), 0.0) {
-    const std::size_t n = t_.size();
-    for (std::size_t i = 1; i + 1 < n; ++i) d_[i] = (x_[i + 1] - x_[i - 1]) / (t_[i + 1] - t_[i - 1]);
-    d_[0] = (x_[1] - x_[0]) / (t_[1] - t_[0]);
-    d_[n - 1] = (x_[n - 1] - x_[n - 2]) / (t_[n - 1] - t_[n - 2]);
-    dt_ = (t_.back() - t_.front()) / double(n - 1);
+      : linear_(t, x, what), d_(t.size(), 0.0) {
+    const std::size_t n = t.size();
+    for (std::size_t i = 1; i + 1 < n; ++i) d_[i] = (x[i + 1] - x[i - 1]) / (t[i + 1] - t[i - 1]);
+    d_[0] = (x[1] - x[0]) / (t[1] - t[0]);
+    d_[n - 1] = (x[n - 1] - x[n - 2]) / (t[n - 1] - t[n - 2]);
   }
-  bool empty() const { return t_.empty(); }
+  bool empty() const { return d_.empty(); }
   /// The first sample time after t: the second derivative jumps there.
   double next_sample(double t) const { return linear_.next_sample(t); }
   double operator()(double t) const {
-    if (t <= t_.front()) return x_.front();
-    if (t >= t_.back()) return x_.back();
-    std::size_t i = std::min<std::size_t>(t_.size() - 2, std::size_t((t - t_.front()) / dt_));
-    while (i > 0 && t_[i] > t) --i;
-    while (i + 2 < t_.size() && t_[i + 1] <= t) ++i;
-    const double h = t_[i + 1] - t_[i], s = (t - t_[i]) / h, s2 = s * s, s3 = s2 * s;
-    return (2 * s3 - 3 * s2 + 1) * x_[i] + (s3 - 2 * s2 + s) * h * d_[i] + (-2 * s3 + 3 * s2) * x_[i + 1] +
+    const std::vector<double>& ts = linear_.times();
+    const std::vector<double>& xs = linear_.values();
+    if (t <= ts.front()) return xs.front();
+    if (t >= ts.back()) return xs.back();
+    const std::size_t i = linear_.interval(t);
+    const double h = ts[i + 1] - ts[i], s = (t - ts[i]) / h, s2 = s * s, s3 = s2 * s;
+    return (2 * s3 - 3 * s2 + 1) * xs[i] + (s3 - 2 * s2 + s) * h * d_[i] + (-2 * s3 + 3 * s2) * xs[i + 1] +
            (s3 - s2) * h * d_[i + 1];
   }
 
  private:
-  SampledSignal linear_;  // validates the samples (finite, increasing time)
-  std::vector<double> t_, x_, d_;
-  double dt_ = 1.0;
+  SampledSignal linear_;  // the samples, validated (finite, increasing time), and their interval lookup
+  std::vector<double> d_;  // tangents at the samples
 };
 
 /// A linear position controller of a closed-loop drive,
