@@ -80,17 +80,13 @@ inline nlohmann::json diagnosis_json(const Diagnosis& g) {
                     {"odd_N", num(r.odd_N)}, {"even_N", num(r.even_N)},
                     {"output_residual_rms_m", num(r.output_residual_rms_m)}, {"noise_floor_m", num(r.noise_m)}});
   }
-  return {{"noise_floor_m", num(g.noise_floor_m)},
-          {"z_noise_floor_m", num(g.z_noise_floor_m)},
+  return {{"noise_floor_m", num(g.noise_floor_m)}, {"z_noise_floor_m", num(g.z_noise_floor_m)},
           {"input_noise_floor_m", num(g.input_noise_floor_m)},
-          {"output_residual_rms_m", num(g.output_residual_rms_m)},
-          {"residual_to_noise", num(g.residual_to_noise)},
-          {"force_residual_rms_N", num(g.force_residual_rms_N)},
-          {"odd_harmonic_fraction", num(g.odd_fraction)},
+          {"output_residual_rms_m", num(g.output_residual_rms_m)}, {"residual_to_noise", num(g.residual_to_noise)},
+          {"force_residual_rms_N", num(g.force_residual_rms_N)}, {"odd_harmonic_fraction", num(g.odd_fraction)},
           {"reversal_concentration", num(g.reversal_concentration)},
           {"extreme_concentration", num(g.extreme_concentration)},
-          {"k_eq_change_percent", num(g.k_eq_change_percent)},
-          {"c_eq_change_percent", num(g.c_eq_change_percent)},
+          {"k_eq_change_percent", num(g.k_eq_change_percent)}, {"c_eq_change_percent", num(g.c_eq_change_percent)},
           {"records", recs}};
 }
 
@@ -106,13 +102,10 @@ inline nlohmann::json residual_surface_json(const ResidualSurface& r) {
           {"grid", {{"bins_z", r.bins_z}, {"bins_v", r.bins_v}, {"z_center_m", num(r.z_center_m)}, {"z_span_m", num(r.z_span_m)},
                     {"v_span_m_s", num(r.v_span_m_s)}, {"cells_filled", r.cells_filled}, {"min_count", r.options.min_count},
                     {"samples", r.samples}, {"samples_outside", r.samples_outside}}},
-          {"residual_rms_N", num(r.residual_rms_N)},
-          {"surface_rms_N", num(r.surface_rms_N)},
+          {"residual_rms_N", num(r.residual_rms_N)}, {"surface_rms_N", num(r.surface_rms_N)},
           {"missing_rms_N", num(r.missing_rms_N)},
-          {"noise_rms_N", num(r.noise_rms_N)},
-          {"noise_inflation", num(r.noise_inflation)},
-          {"signal_to_noise", num(r.signal_to_noise)},
-          {"beyond_noise", r.beyond_noise},
+          {"noise_rms_N", num(r.noise_rms_N)}, {"noise_inflation", num(r.noise_inflation)},
+          {"signal_to_noise", num(r.signal_to_noise)}, {"beyond_noise", r.beyond_noise},
           {"own_laws_share", num(r.own_laws_share)},
           {"parts", parts},
           {"largest_part", symmetry_part_key(r.largest)},

@@ -27,6 +27,14 @@ struct Panel {
   std::string extra;                  // raw gnuplot commands (ranges, keys)
 };
 
+/// Renames the plot gnuplot wrote to `temp` onto `path`, or says why there is none.
+inline void move_plot_into_place(const std::filesystem::path& temp, const std::filesystem::path& path) {
+  if (!std::filesystem::exists(temp)) throw InputError(path.string() + ": gnuplot did not write the plot");
+  std::error_code ec;
+  std::filesystem::rename(temp, path, ec);
+  if (ec) throw InputError(path.string() + ": cannot rename plot into place: " + ec.message());
+}
+
 /// Draws panels side by side (columns) into a PNG; written to a temporary name and renamed.
 inline void plot_png(const std::filesystem::path& path, const std::vector<Panel>& panels, int width = 0,
                      int height = 480) {
@@ -57,10 +65,7 @@ inline void plot_png(const std::filesystem::path& path, const std::vector<Panel>
     if (panels.size() > 1) gp << "unset multiplot\n";
     gp << "set output\n";
   }  // closing the pipe waits for gnuplot to finish
-  std::error_code ec;
-  if (!std::filesystem::exists(temp)) throw InputError(path.string() + ": gnuplot did not write the plot");
-  std::filesystem::rename(temp, path, ec);
-  if (ec) throw InputError(path.string() + ": cannot rename plot into place: " + ec.message());
+  move_plot_into_place(temp, path);
 }
 
 /// A map of values on rectangular cells (a binned surface); empty cells are simply not listed.
@@ -96,10 +101,7 @@ inline void plot_maps_png(const std::filesystem::path& path, const std::vector<M
     }
     gp << "unset multiplot\nset output\n";
   }  // closing the pipe waits for gnuplot to finish
-  std::error_code ec;
-  if (!std::filesystem::exists(temp)) throw InputError(path.string() + ": gnuplot did not write the plot");
-  std::filesystem::rename(temp, path, ec);
-  if (ec) throw InputError(path.string() + ": cannot rename plot into place: " + ec.message());
+  move_plot_into_place(temp, path);
 }
 
 }  // namespace nlh::app

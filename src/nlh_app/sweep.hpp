@@ -298,19 +298,21 @@ PeriodicSolution solve_multi_harmonic_widening(const Osc& osc, const MultiHarmon
   }
 }
 
+/// The measures of an orbit that a periodic solution and a settled steady state both give.
+template <class Orbit>
+void set_orbit_measures(SweepPoint& p, const Orbit& s) {
+  p.Z = s.Z, p.Z1 = s.Z1, p.z_mean = s.z_mean;
+  p.P_harvest = s.P_harvest, p.P_loss = s.P_loss;
+  p.stick_fraction = s.stick_fraction;
+  p.stable = s.stability_computed ? int(s.stable) : -1;   // from the orbit's Floquet multipliers
+}
+
 /// A sweep point from a multi-harmonic HB solution.
 inline SweepPoint periodic_point(const PeriodicSolution& s) {
   SweepPoint p;
-  p.w = s.w;
-  p.Y = s.Y;
-  p.Z = s.Z;
-  p.Z1 = s.Z1;
-  p.P_harvest = s.P_harvest;
-  p.P_loss = s.P_loss;
-  p.stick_fraction = s.stick_fraction;
+  p.w = s.w, p.Y = s.Y;
+  set_orbit_measures(p, s);
   p.moving = s.moving;
-  p.z_mean = s.z_mean;
-  p.stable = s.stability_computed ? int(s.stable) : -1;
   if (s.stability_computed) p.floquet_max = s.max_floquet_multiplier;
   return p;
 }
@@ -362,16 +364,9 @@ class TimeSweepWorker {
   SweepPoint solve(const Osc& osc) {
     const SteadyState s = solver_.solve(osc);
     SweepPoint p;
-    p.w = osc.excitation.w;
-    p.Y = osc.excitation.Y;
-    p.Z = s.Z;
-    p.Z1 = s.Z1;
-    p.z_mean = s.z_mean;
-    p.P_harvest = s.P_harvest;
-    p.P_loss = s.P_loss;
-    p.stick_fraction = s.stick_fraction;
+    p.w = osc.excitation.w, p.Y = osc.excitation.Y;
+    set_orbit_measures(p, s);
     p.moving = s.moving();
-    p.stable = s.stability_computed ? int(s.stable) : -1;  // Floquet multipliers of the settled orbit
     if (s.stability_computed) p.floquet_max = s.floquet_max;
     p.periods = s.periods;
     return p;

@@ -85,6 +85,14 @@ inline void check_flags_for_kind(const CLI::App& app, nlh::ExcitationKind kind) 
   }
 }
 
+/// The flags every excitation kind shares: record length, sampling rate, fade-in.
+template <class Plan>
+void set_record_timing(Plan& plan, const ExcitationFlags& f) {
+  plan.duration_s = f.duration;
+  plan.sample_rate_hz = f.rate;
+  plan.ramp_s = f.ramp;
+}
+
 inline nlh::BroadbandPlan broadband_plan(const ExcitationFlags& f, nlh::ExcitationKind kind) {
   nlh::BroadbandPlan plan;
   plan.kind = kind;
@@ -100,11 +108,8 @@ inline nlh::BroadbandPlan broadband_plan(const ExcitationFlags& f, nlh::Excitati
   if (kind != nlh::ExcitationKind::free_decay) nlh::require_positive("--amplitude", f.amplitude);
   plan.amplitude = f.amplitude;
   plan.records = f.records;
-  plan.duration_s = f.duration;
-  plan.sample_rate_hz = f.rate;
-  plan.ramp_s = f.ramp;
-  plan.kp_N_m = f.kp;
-  plan.kd_N_s_m = f.kd;
+  set_record_timing(plan, f);
+  plan.kp_N_m = f.kp, plan.kd_N_s_m = f.kd;
   return plan;
 }
 
@@ -113,9 +118,7 @@ inline nlh::SteppedSinePlan stepped_sine_plan(const ExcitationFlags& f) {
   plan.drive = f.drive == "force" ? nlh::Drive::force : nlh::Drive::base_acceleration;
   plan.frequencies_hz = parse_list("--frequencies-hz", f.frequencies);
   plan.amplitudes = parse_list("--amplitudes", f.amplitudes);
-  plan.duration_s = f.duration;
-  plan.sample_rate_hz = f.rate;
-  plan.ramp_s = f.ramp;
+  set_record_timing(plan, f);
   plan.distortion = f.distortion;
   return plan;
 }

@@ -175,21 +175,15 @@ struct SurfaceSamples {
   /// f(z, z') at every sample, evaluated along each whole record and low-passed like the measured
   /// signals when `filter` is set; 0 outside the grid.
   template <class F> std::vector<double> law_values(F&& f) const {
-    std::vector<double> out(data->samples.size(), 0.0), series;
-    std::size_t current = std::size_t(-1);
-    for (std::size_t i = 0; i < out.size(); ++i) {
-      const auto& q = data->samples[i];
-      if (cell[i] < 0) continue;
-      if (!filter) { out[i] = f(q.z, q.v); continue; }
-      if (q.record != current) {
-        const PreparedRecord& p = d->prepared.at(q.record);
-        series.resize(p.z.size());
-        for (std::size_t k = 0; k < p.z.size(); ++k) series[k] = f(p.z[k], p.v[k]);
-        series = zero_phase_lowpass(series, p.cutoff_hz, p.fs);
-        current = q.record;
-      }
-      out[i] = series.at(q.index);
-    }
+    if (filter)
+      return values_along([&](const std::vector<double>&, const std::vector<double>& z, const std::vector<double>& v) {
+        std::vector<double> series(z.size());
+        for (std::size_t k = 0; k < z.size(); ++k) series[k] = f(z[k], v[k]);
+        return series;
+      });
+    std::vector<double> out(data->samples.size(), 0.0);
+    for (std::size_t i = 0; i < out.size(); ++i)
+      if (cell[i] >= 0) out[i] = f(data->samples[i].z, data->samples[i].v);
     return out;
   }
 };

@@ -63,12 +63,8 @@ struct Section2Parameters {
 
 enum class Damping { linear, cubic, polynomial };
 inline const char* to_string(Damping d) {
-  switch (d) {
-    case Damping::linear: return "linear";
-    case Damping::cubic: return "cubic";
-    case Damping::polynomial: return "polynomial";
-  }
-  return "?";
+  static const char* names[] = {"linear", "cubic", "polynomial"};   // in Damping's order, as Model::name()
+  return names[int(d)];
 }
 
 /// One of the six models: damping kind, with or without Coulomb friction, and its coefficients.
