@@ -73,7 +73,7 @@ struct SteadyStateOptions {
   int shooting_after = 1;      // plain periods before the first shooting step (0 = never shoot)
   bool floquet = true;         // compute the Floquet multipliers of the result (2 x dimension more periods)
   bool attractor_only = true;  // an unstable orbit found by shooting is not a result: integrate on without it
-  double stability_tol = 1e-4; // stable when max |mu| < 1 + this (finite-difference monodromy error ~ 1e-6)
+  double stability_tol = 1e-4; // stable when max |mu| < 1 + this (well above the finite-difference monodromy error)
   /// Start of the integration: the first-harmonic HB orbit (fastest settling), rest (z = v = 0),
   /// or the given (z0, v0) at t = 0 (laws' states at rest), e.g. a point of a branch to continue.
   enum class Start { first_harmonic, rest, given } start = Start::first_harmonic;
@@ -183,7 +183,7 @@ class SteadyStateSolver {
     double t0 = 0.0;
     integrator_.reset(t0, x[0], x[1], x.data() + 2);
     shots_ = 0;
-    // Period-to-period jitter of the integration itself is ~10 rtol; a tighter test could never pass.
+    // Period-to-period jitter of the integration itself is a few times rtol; a tighter test could never pass.
     const double settle_tol = std::max(options_.settle_tol, 20.0 * options_.integration.rtol);
     constexpr double noise_ceiling = 1e4;  // in units of rtol
     int plain = 0, failed_shots = 0, stagnant = 0, rises = 0;

@@ -1,5 +1,5 @@
 // Asymmetric viscous damping: the even-in-velocity part of a damper that is
-// stiffer in one direction, f = c_a |z'| (issue name: asymmetric_damping).
+// stiffer in one direction, f = c_a |z'| (law name: asymmetric_damping).
 // Next to linear damping c1 z' it gives c+ = c1 + c_a while z' > 0 and
 // c- = c1 - c_a while z' < 0 (so c_a = (c+ - c-)/2, c1 = (c+ + c-)/2).
 // Parameterised as the even part rather than as c- directly so that it is

@@ -1,4 +1,4 @@
-// Asymmetric (quadratic) stiffness f = k2 z^2 (issue name: asymmetric_stiffness):
+// Asymmetric (quadratic) stiffness f = k2 z^2 (law name: asymmetric_stiffness):
 // next to a linear spring k z the local stiffness is k + 2 k2 z, stiffer on the
 // side z k2 > 0 - the quadratic term of an asymmetric potential well. An even
 // force is used, not k2 z|z| (which is odd in z, so symmetric, and 0.99

@@ -1,5 +1,5 @@
 // Cubic (Duffing) stiffness term f = k3 z^3; the Duffing spring is LinearSpring + CubicSpring
-// (issue name: cubic_stiffness). k3 < 0 is softening.
+// (law name: cubic_stiffness). k3 < 0 is softening.
 #pragma once
 #include <array>
 

@@ -1,4 +1,4 @@
-// Cubic viscous damping f = c3 z'^3 (issue name: cubic_damping).
+// Cubic viscous damping f = c3 z'^3 (law name: cubic_damping).
 #pragma once
 #include <array>
 

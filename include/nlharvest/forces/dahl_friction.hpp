@@ -5,7 +5,7 @@
 //   d' = z' - |z'| d / z_ps
 // does not depend on fc (the force is linear in fc: an amplitude parameter) and
 // the fit is parameterised by a physical length instead of sigma, which spans
-// decades (issue name: dahl_friction).
+// decades (law name: dahl_friction).
 #pragma once
 #include <array>
 #include <cmath>

@@ -1,5 +1,5 @@
 // End stops: extra stiffness kc beyond a gap g on both sides,
-// f = kc (z - g) for z > g, kc (z + g) for z < -g, 0 inside (issue name: end_stops).
+// f = kc (z - g) for z > g, kc (z + g) for z < -g, 0 inside (law name: end_stops).
 #pragma once
 #include <array>
 

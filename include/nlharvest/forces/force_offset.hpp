@@ -1,7 +1,7 @@
 // Asymmetric friction: f = f_plus while sliding forward, -f_minus backward.
 // While sliding it equals symmetric Coulomb friction (f_plus + f_minus)/2 plus a
 // constant force offset (f_plus - f_minus)/2 — modelled here as that offset, a
-// smooth constant force, so it composes with any friction law (issue name:
+// smooth constant force, so it composes with any friction law (law name:
 // asymmetric_friction, modelled as force_offset). A constant gravity or cable
 // pull on the load has the same signature.
 #pragma once

@@ -7,7 +7,7 @@
 //   d_i' = z' (1 - [z' d_i > 0] (|d_i| / Delta_i)^p),   p = 8,
 // elastic when unloading, saturating at |d_i| = Delta_i when loading. Two
 // parameters (total sliding force, pre-sliding distance of the whole contact)
-// keep a fit well posed whatever N is (issue name: maxwell_slip_friction).
+// keep a fit well posed whatever N is (law name: maxwell_slip_friction).
 #pragma once
 #include <array>
 #include <cmath>

@@ -1,4 +1,4 @@
-// Quadratic (velocity-squared) damping f = c2 |z'| z' (issue name: quadratic_damping).
+// Quadratic (velocity-squared) damping f = c2 |z'| z' (law name: quadratic_damping).
 #pragma once
 #include <array>
 
@@ -9,7 +9,7 @@ namespace nlh {
 struct QuadraticViscous {
   static constexpr std::string_view name = "quadratic_damping";
   double c2 = 0.0;                  // N s^2/m^2
-  Power power = Power::lost;
+  Power power = Power::lost;        // velocity-squared drag (air, fluid) heats, it does not harvest
 
   static constexpr std::array<std::string_view, 1> units = {"N s^2/m^2"};
   template <class V> void parameters(V&& visit) { visit("c2", c2, Bound::nonnegative); }

@@ -1,5 +1,5 @@
 // Stribeck friction: static level fs at rest decaying to the Coulomb level fc
-// in sliding, f = sgn(v) (fc + (fs - fc) exp(-(v/vs)^2)) (issue name: stribeck_friction).
+// in sliding, f = sgn(v) (fc + (fs - fc) exp(-(v/vs)^2)) (law name: stribeck_friction).
 #pragma once
 #include <array>
 

@@ -22,7 +22,7 @@
 //   R = M w P(v - u) = 0,
 // so u's first H harmonics are the series and the Galerkin equation of motion
 // P(lambda - lambda_u) = 0 holds. A constant penalty in place of M d/dt (the
-// scheme before) gave errors of 24 % in Z at H = 15 near the threshold in
+// scheme before) gave large errors in Z near the threshold in
 // bench_hb_friction: the high harmonics of a stick-slip velocity obey the mass,
 // not a damper. beta, the linear damping at rest (at least 0.5 M w), makes the
 // period map of u - v contract while the mass slides the whole period. The

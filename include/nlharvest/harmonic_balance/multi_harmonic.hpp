@@ -170,9 +170,8 @@ class MultiHarmonicSolver {
     return std::max(fh.moving ? osc.excitation.w * fh.Z : 0.0, floor);
   }
   // a power of 2 >= 8H and >= 16; exact friction >= 32H (the steps of u are first
-  // order: at H = 15 bench_hb_friction's worst Z error in the stick-slip band of
-  // issue 13 is 1.10 % with 16H samples, 0.47 % with 32H); tanh: >= 2 samples in
-  // its transition (~eps / |v|max in theta)
+  // order: bench_hb_friction's Z error in the stick-slip band falls from 16H to
+  // 32H samples); tanh: >= 2 samples in its transition (~eps / |v|max in theta)
   static int samples_for(const Osc& osc, const MultiHarmonicOptions& o) {
     if (o.time_samples > 0) return o.time_samples;
     double need = std::max(8.0 * o.harmonics, 16.0);
@@ -495,8 +494,8 @@ double MultiHarmonicSolver<Osc>::refine_extremum(const Eigen::VectorXd& x, doubl
 
 // Z and z_mean of the displacement whose velocity is the stick-slip one of the
 // steps (its first H harmonics are the series; it holds still where the mass
-// sticks, which the truncated series only approximates: in bench_hb_friction's
-// band at H = 15 the series' Z is up to 2.65 % off, this one 0.42 %).
+// sticks, which the truncated series only approximates; bench_hb_friction
+// compares the two in the stick-slip band).
 template <class Osc>
 void MultiHarmonicSolver<Osc>::stick_slip_extent(PeriodicSolution& s) const {
   const Eigen::VectorXd& u = residual_.stick_slip_velocity();
