@@ -126,36 +126,28 @@ class Cvode {
   long steps() const { long n = 0; CVodeGetNumSteps(mem_, &n); return n + steps_offset_; }
 
  private:
-  static int rhs_trampoline(sunrealtype t, N_Vector y, N_Vector ydot, void* data) {
+  // CVODE calls C functions: a C++ exception must not cross it, so each callback
+  // keeps it for advance() to rethrow and tells CVODE the call failed.
+  template <class Call>
+  static int guarded(void* data, Call&& call) {
     auto* self = static_cast<Cvode*>(data);
     try {
-      self->problem_.rhs(t, N_VGetArrayPointer(y), N_VGetArrayPointer(ydot));
+      call(self->problem_);
       return 0;
     } catch (...) {
       self->pending_ = std::current_exception();
       return -1;
     }
+  }
+  static int rhs_trampoline(sunrealtype t, N_Vector y, N_Vector ydot, void* data) {
+    return guarded(data, [&](Problem& p) { p.rhs(t, N_VGetArrayPointer(y), N_VGetArrayPointer(ydot)); });
   }
   static int jac_trampoline(sunrealtype t, N_Vector y, N_Vector, SUNMatrix J, void* data, N_Vector, N_Vector,
                             N_Vector) {
-    auto* self = static_cast<Cvode*>(data);
-    try {
-      self->problem_.jacobian(t, N_VGetArrayPointer(y), SUNDenseMatrix_Data(J));
-      return 0;
-    } catch (...) {
-      self->pending_ = std::current_exception();
-      return -1;
-    }
+    return guarded(data, [&](Problem& p) { p.jacobian(t, N_VGetArrayPointer(y), SUNDenseMatrix_Data(J)); });
   }
   static int root_trampoline(sunrealtype t, N_Vector y, sunrealtype* g, void* data) {
-    auto* self = static_cast<Cvode*>(data);
-    try {
-      self->problem_.roots(t, N_VGetArrayPointer(y), g);
-      return 0;
-    } catch (...) {
-      self->pending_ = std::current_exception();
-      return -1;
-    }
+    return guarded(data, [&](Problem& p) { p.roots(t, N_VGetArrayPointer(y), g); });
   }
   static void silence(int, const char*, const char*, char* msg, void* data) {
     static_cast<Cvode*>(data)->last_message_ = msg ? msg : "";
