@@ -153,3 +153,35 @@ TEST_CASE("two effects in one record set are both found: a softening spring and 
   CHECK(progress.front().find(" s] start") != std::string::npos);
   CHECK(std::any_of(progress.begin(), progress.end(), [](const std::string& l) { return l.find("round 2") != std::string::npos; }));
 }
+
+TEST_CASE("a candidate met again on the same model keeps its earlier trial") {
+  // the rig's softening spring is not in the law list: the residual stays unexplained after the
+  // round without memory laws, so Dahl friction is tried in a further round on the same model,
+  // beside the force offset that round 1 rejected
+  using Model = IdentifiedModel<LinearViscous, CoulombFriction, LinearSpring, ForceOffset, DahlFriction>;
+  const auto records = virtual_stepped_sine(m_true, M_true, Forces(LinearViscous{c1_true}, CoulombFriction{fs_true}),
+                                            Forces(LinearSpring{k_true}, CubicSpring{-2e6}),
+                                            small_plan({4, 5, 6}, {0.004}, 5), Noise{}, 25);
+  const auto id = identify<Model>(make_dataset(records));
+  INFO(summary(id));
+  CHECK(id.rule.find("keeps its earlier trial") != std::string::npos);
+  auto step_of = [&](int round, const std::string& law) {
+    return std::find_if(id.steps.begin(), id.steps.end(),
+                        [&](const Step& s) { return s.step == round && s.law == law && s.action == "add"; });
+  };
+  const auto first = step_of(1, "force_offset"), again = step_of(2, "force_offset"), dahl = step_of(2, "dahl_friction");
+  REQUIRE(first != id.steps.end());
+  REQUIRE(again != id.steps.end());
+  REQUIRE(dahl != id.steps.end());
+  CHECK_FALSE(first->accepted);
+  CHECK(first->reused_from == 0);
+  CHECK(dahl->reused_from == 0);
+  CHECK(again->reused_from == 1);
+  CHECK(again->decision.find("fitted in round 1 on the same model") != std::string::npos);
+  // the same trial: identical errors, BIC change and parameters
+  CHECK(again->errors.train == first->errors.train);
+  CHECK(again->errors.holdout == first->errors.holdout);
+  CHECK(again->delta_bic == first->delta_bic);
+  REQUIRE(again->parameters.size() == first->parameters.size());
+  for (const auto& [name, p] : first->parameters) CHECK(again->parameters.at(name).value == p.value);
+}

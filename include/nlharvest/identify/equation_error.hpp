@@ -425,6 +425,8 @@ inline LinearStart linear_frf_fit(const DataSet& d, const std::vector<Segment>& 
 
 /// rms(drive) / rms(d residual / d parameter): the size of a parameter that would
 /// explain the whole drive force; the scale of finite-difference steps in output error.
+/// Only M and the active laws' parameters are scaled (an inactive law's are not fitted, and
+/// a law with internal states would be integrated along the records for each): the others get 1.
 template <class Model>
 std::vector<double> parameter_scales(const Model& model, const EquationErrorData& data) {
   Model m = model;
@@ -435,6 +437,7 @@ std::vector<double> parameter_scales(const Model& model, const EquationErrorData
   drive = std::sqrt(drive / double(std::max<std::size_t>(1, data.samples.size())));
   const auto p0 = m.values();
   for (std::size_t j = 0; j < info.size(); ++j) {
+    if (info[j].law >= 0 && !m.active(std::size_t(info[j].law))) continue;
     if (info[j].shape) { scale[j] = std::max(std::abs(p0[j]), 1e-12); continue; }
     double col = 0;
     if (info[j].law < 0) {
@@ -446,8 +449,6 @@ std::vector<double> parameter_scales(const Model& model, const EquationErrorData
       pb[j] = 1.0;
       a.set_values(pa);
       b.set_values(pb);
-      a.set_active(std::size_t(info[j].law), true);
-      b.set_active(std::size_t(info[j].law), true);
       col = (law_force_column(b, std::size_t(info[j].law), data) - law_force_column(a, std::size_t(info[j].law), data)).squaredNorm();
     }
     col = std::sqrt(col / double(std::max<std::size_t>(1, data.samples.size())));

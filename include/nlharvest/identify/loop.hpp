@@ -20,6 +20,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <functional>
 #include <map>
 #include <mutex>
@@ -103,6 +104,7 @@ struct Step {
   double equation_error_reduction_percent = std::numeric_limits<double>::quiet_NaN();
   double residual_correlation = std::numeric_limits<double>::quiet_NaN();       // force residual vs candidate force
   int starts = 0;                // starts tried (short fits) before the full output-error fit
+  int reused_from = 0;           // > 0: this round's trial is the one fitted in that round (same model, candidate, data)
   bool refit = false;
   ModelErrors errors;
   double holdout_score = std::numeric_limits<double>::quiet_NaN();
@@ -261,6 +263,9 @@ class IdentificationLoop {
   std::size_t start_count_ = 0;       // starts of the start model
   std::vector<std::size_t> deferred_; // laws with internal states held back (see gate_memory_laws)
   std::string memory_verdict_;        // what the start model's residual surface says of memory
+  // Trials by (current model, pinned parameters, candidate): a fit is a deterministic function of
+  // these and the data set, so a round that meets the same ones again reuses them.
+  std::map<std::string, std::vector<Trial>> trial_cache_;
   std::atomic<long> simulations_{0};
   std::chrono::steady_clock::time_point clock0_;
   std::mutex progress_mutex_;
@@ -300,8 +305,19 @@ class IdentificationLoop {
     for (const int last = round + o_.max_effects; round < last && run_round(round, current); ++round) {
       added = true;
       drop_insignificant(round, current);
+      if (fit_failing(current)) {
+        say(give_up_note());
+        out_.notes.push_back(give_up_note());
+        break;
+      }
     }
     return added;
+  }
+  /// The start-failure test (check_fit_failure) on a model of the loop.
+  bool fit_failing(const FittedModel<Model>& fm) const { return start_error(fm) > o_.start_failure_nrmse; }
+  std::string give_up_note() const {
+    return "the loop stopped: after a round the model still explains less than half of the output variance (a "
+           "missing effect strong enough to make the start fail explains at least half of it once added)";
   }
 
   /// The laws with internal states are held back from the default candidates (auto) unless the
@@ -333,6 +349,12 @@ class IdentificationLoop {
   /// when the residual is still unexplained (true: more rounds are due).
   bool try_deferred_memory_laws(const FittedModel<Model>& current) {
     if (deferred_.empty()) return false;
+    if (fit_failing(current)) {
+      out_.notes.push_back("not tried: " + deferred_names() + " (laws with internal states; the model without them "
+                           "explains less than half of the output variance: the fit failed)");
+      deferred_.clear();
+      return false;
+    }
     const double ratio = diagnose(current.model, d_, current.evaluation).residual_to_noise;
     const std::string why = memory_verdict_ + "; the model without them leaves " + detail::num_text(ratio) +
                             " x the noise floor (unexplained above " + detail::num_text(o_.unexplained_ratio) + ")";
@@ -548,21 +570,27 @@ class IdentificationLoop {
     }
     return m;
   }
-  /// Short fits of every start on the screen window; the best, fitted in full.
+  /// Short fits of every start on the screen window (the starts side by side on the threads);
+  /// the best, fitted in full.
   FittedModel<Model> fit_start() {
     const auto starts = start_models();
     start_count_ = starts.size();
+    // each fit spreads its Jacobian over the threads too: the last start does not run on one core alone
     const OutputErrorOptions so = short_options(o_.start_iterations, o_.output_error.threads);
+    std::vector<Model> fitted(starts.size());
+    std::vector<double> initial(starts.size()), cost(starts.size());
+    parallel_for(starts.size(), o_.output_error.threads, [&](std::size_t k) {
+      fitted[k] = starts[k].second;
+      say("start " + starts[k].first + ": short output-error fit");
+      initial[k] = output_error_cost(fitted[k], d_, screen_segments_, so);
+      cost[k] = short_fit(fitted[k], screen_segments_, pinned_, so);
+    });
     double best_cost = std::numeric_limits<double>::infinity();
     Model best = starts.front().second;
     std::size_t chosen = 0;
-    for (const auto& [name, model] : starts) {
-      Model m = model;
-      say("start " + name + ": short output-error fit");
-      const double initial = output_error_cost(m, d_, screen_segments_, so);
-      const double cost = short_fit(m, screen_segments_, pinned_, so);
-      out_.starts.push_back({name, short_window_nrmse(initial), short_window_nrmse(cost), false});
-      if (cost < best_cost || out_.starts.size() == 1) best_cost = cost, best = m, chosen = out_.starts.size() - 1;
+    for (std::size_t k = 0; k < starts.size(); ++k) {
+      out_.starts.push_back({starts[k].first, short_window_nrmse(initial[k]), short_window_nrmse(cost[k]), false});
+      if (cost[k] < best_cost || k == 0) best_cost = cost[k], best = fitted[k], chosen = out_.starts.size() - 1;
     }
     say("start model: full output-error fit");
     FittedModel<Model> fm = refit(best, pinned_, o_.output_error.threads);
@@ -615,18 +643,23 @@ class IdentificationLoop {
   /// of the fit window), growing, so a start far off cannot lose track of a long record.
   std::pair<FittedModel<Model>, std::size_t> fit_start_growing(const std::vector<std::pair<std::string, Model>>& starts) {
     const OutputErrorOptions so = short_options(o_.start_iterations, o_.output_error.threads);
+    std::vector<Model> fitted(starts.size());
+    std::vector<double> cost(starts.size());
+    parallel_for(starts.size(), o_.output_error.threads, [&](std::size_t k) {
+      fitted[k] = starts[k].second;
+      for (double fraction : {0.125, 0.25, 0.5, 1.0}) {
+        say("start " + starts[k].first + ": short fit on " + std::to_string(int(100 * fraction)) + "% of the fit window");
+        short_fit(fitted[k], shortened(fit_segments_, fraction, 0.5), pinned_, so);
+      }
+      cost[k] = output_error_cost(fitted[k], d_, screen_segments_, so);
+    });
     double best_cost = std::numeric_limits<double>::infinity();
     Model best = starts.front().second;
     std::size_t chosen = out_.starts.size();
-    for (const auto& [name, model] : starts) {
-      Model m = model;
-      for (double fraction : {0.125, 0.25, 0.5, 1.0}) {
-        say("start " + name + ": short fit on " + std::to_string(int(100 * fraction)) + "% of the fit window");
-        short_fit(m, shortened(fit_segments_, fraction, 0.5), pinned_, so);
-      }
-      const double cost = output_error_cost(m, d_, screen_segments_, so);
-      out_.starts.push_back({name + ", growing windows", std::numeric_limits<double>::quiet_NaN(), short_window_nrmse(cost), false});
-      if (cost < best_cost) best_cost = cost, best = m, chosen = out_.starts.size() - 1;
+    for (std::size_t k = 0; k < starts.size(); ++k) {
+      out_.starts.push_back({starts[k].first + ", growing windows", std::numeric_limits<double>::quiet_NaN(),
+                             short_window_nrmse(cost[k]), false});
+      if (cost[k] < best_cost) best_cost = cost[k], best = fitted[k], chosen = out_.starts.size() - 1;
     }
     return {refit(best, pinned_, o_.output_error.threads), chosen};
   }
@@ -645,10 +678,18 @@ class IdentificationLoop {
     // the last candidate's fit does not run on one core alone
     const unsigned inner = threads;
     std::vector<std::vector<Trial>> results(todo.size());
-    say("round " + std::to_string(round) + ": " + std::to_string(todo.size()) + " candidates, each fitted in full");
-    parallel_for(todo.size(), threads, [&](std::size_t k) {
+    std::vector<std::size_t> fresh;   // indices into todo of the candidates not tried on this model yet
+    for (std::size_t k = 0; k < todo.size(); ++k)
+      if (!reuse_trials(round, todo[k], current, results[k])) fresh.push_back(k);
+    say("round " + std::to_string(round) + ": " + std::to_string(fresh.size()) + " candidates, each fitted in full" +
+        (fresh.size() < todo.size() ? " (" + std::to_string(todo.size() - fresh.size()) +
+                                          " more unchanged since an earlier round: their trials reused)"
+                                    : std::string()));
+    parallel_for(fresh.size(), threads, [&](std::size_t i) {
+      const std::size_t k = fresh[i];
       results[k] = try_candidate(round, todo[k], current, base, base_fit.cost, screen_base, inner);
     });
+    for (std::size_t k : fresh) trial_cache_[trial_key(todo[k], current)] = results[k];
     std::vector<Trial> trials;
     for (auto& r : results) for (auto& t : r) trials.push_back(std::move(t));
     std::stable_sort(trials.begin(), trials.end(), [](const Trial& a, const Trial& b) {
@@ -662,6 +703,32 @@ class IdentificationLoop {
     pinned_ = trials[std::size_t(best)].pinned;
     add_standard_errors(current, pinned_);
     out_.steps[out_.steps.size() - trials.size() + std::size_t(best)].parameters = current.parameters;
+    return true;
+  }
+
+  /// The cache key of candidate c's trials on `current`: its active laws, parameter values
+  /// (bit for bit) and the pinned parameters.
+  std::string trial_key(std::size_t c, const FittedModel<Model>& current) const {
+    std::string key = std::to_string(c) + ':';
+    for (std::size_t i = 0; i < Model::law_count; ++i) key += current.model.active(i) ? '1' : '0';
+    for (double x : current.model.values()) {
+      char b[sizeof x];
+      std::memcpy(b, &x, sizeof x);
+      key.append(b, sizeof b);
+    }
+    for (std::size_t j : pinned_) key += ',' + std::to_string(j);
+    return key;
+  }
+  /// The trials of candidate c fitted in an earlier round on the same model, renumbered to
+  /// this round (false: none).
+  bool reuse_trials(int round, std::size_t c, const FittedModel<Model>& current, std::vector<Trial>& out) const {
+    const auto hit = trial_cache_.find(trial_key(c, current));
+    if (hit == trial_cache_.end()) return false;
+    out = hit->second;
+    for (Trial& t : out) {
+      if (t.step.reused_from == 0) t.step.reused_from = t.step.step;
+      t.step.step = round;
+    }
     return true;
   }
 
@@ -705,14 +772,20 @@ class IdentificationLoop {
   /// start of the one full fit: near its optimum already, the full fit needs few iterations.
   Model best_short_fit(const std::vector<CandidateStart>& starts, const std::vector<std::size_t>& pin, unsigned threads,
                        Step& step, double& best_cost) {
+    // the starts side by side on the threads (each fit's Jacobian on them too)
     const OutputErrorOptions so = short_options(o_.screen_iterations, threads);
+    const std::size_t n = std::min(starts.size(), std::size_t(std::max(1, o_.starts_per_candidate)));
+    std::vector<Model> fitted(n);
+    std::vector<double> cost(n);
+    parallel_for(n, threads, [&](std::size_t s) {
+      fitted[s] = starts[s].model;
+      cost[s] = short_fit(fitted[s], screen_segments_, pin, so);
+    });
     best_cost = std::numeric_limits<double>::infinity();
     Model best = starts.front().model;
-    for (std::size_t s = 0; s < starts.size() && int(s) < std::max(1, o_.starts_per_candidate); ++s) {
-      Model sm = starts[s].model;
-      const double cost = short_fit(sm, screen_segments_, pin, so);
+    for (std::size_t s = 0; s < n; ++s) {
       ++step.starts;
-      if (s == 0 || cost < best_cost) best_cost = cost, best = sm;
+      if (s == 0 || cost[s] < best_cost) best_cost = cost[s], best = fitted[s];
     }
     return best;
   }
@@ -799,12 +872,13 @@ class IdentificationLoop {
       }
     }
     probe_invisible_amplitudes(c, current, m, pin, shapes, starts, threads);
-    const OutputErrorOptions so = short_options(1, threads);
-    for (CandidateStart& s : starts) {
-      if (s.costed) continue;
+    const OutputErrorOptions so = short_options(1, 1);   // the starts side by side on the threads
+    parallel_for(starts.size(), threads, [&](std::size_t k) {
+      CandidateStart& s = starts[k];
+      if (s.costed) return;
       s.cost = output_error_cost(s.model, d_, screen_segments_, so);
       simulations_ += long(screen_segments_.size());
-    }
+    });
     std::stable_sort(starts.begin(), starts.end(), [](const CandidateStart& a, const CandidateStart& b) { return a.cost < b.cost; });
     std::vector<CandidateStart> out;
     for (const CandidateStart& s : starts) {
@@ -828,14 +902,15 @@ class IdentificationLoop {
       (free_amp ? amplitudes : others).push_back(j);
     }
     if (shapes.size() != 1 || amplitudes.empty()) return;
-    OutputErrorOptions probe = short_options(1, threads);
+    OutputErrorOptions probe = short_options(1, 1);   // the starts side by side on the threads
     probe.lm.broyden_every = 0;
     const auto scale = parameter_scales(m, ee_);
-    for (CandidateStart& s : starts) {
+    parallel_for(starts.size(), threads, [&](std::size_t k) {
+      CandidateStart& s = starts[k];
       const auto p = s.model.values();
       bool zero = true;
       for (std::size_t j : amplitudes) zero = zero && p[j] == 0.0;
-      if (!zero || s.family != 0 || s.model.M != current.M) continue;   // only the current-values variants
+      if (!zero || s.family != 0 || s.model.M != current.M) return;   // only the current-values variants
       try {
         const OutputErrorFit f = fit_output_error(s.model, d_, screen_segments_, scale, others, probe);
         simulations_ += f.simulations;
@@ -843,7 +918,7 @@ class IdentificationLoop {
         s.costed = true;   // the probe ran on the screen window with the ranking's options
       } catch (const IntegrationError&) {
       }
-    }
+    });
   }
 
   /// Decides a round: which trials are significant, which one is kept (index, or -1).
@@ -862,9 +937,10 @@ class IdentificationLoop {
     for (std::size_t k = 0; k < trials.size(); ++k) {
       Step& st = trials[k].step;
       if (!trials[k].fitted) continue;
-      char buf[200];
-      std::snprintf(buf, sizeof buf, "held-out error %s, training BIC %+.1f; full fit from the best of %d start(s)",
-                    detail::percent(st.holdout_score / current.score_holdout() - 1.0).c_str(), st.delta_bic, st.starts);
+      char buf[300];
+      std::snprintf(buf, sizeof buf, "held-out error %s, training BIC %+.1f; full fit from the best of %d start(s)%s",
+                    detail::percent(st.holdout_score / current.score_holdout() - 1.0).c_str(), st.delta_bic, st.starts,
+                    st.reused_from > 0 ? (", fitted in round " + std::to_string(st.reused_from) + " on the same model").c_str() : "");
       std::string what = st.action == "replace" ? "replaced " : "added: ";
       if (st.action == "replace") {
         for (std::size_t i = 0; i < st.replaced.size(); ++i) what += (i ? " and " : "") + st.replaced[i];
@@ -955,7 +1031,10 @@ class IdentificationLoop {
                             "since the last velocity reversal (at least " +
            detail::num_text(100 * ResidualSurfaceOptions{}.memory_share) +
            "% of the scatter inside the cells of its residual surface, and 5 times what chance gives); otherwise "
-           "they are tried, in further rounds, only if the rounds without them leave the residual unexplained";
+           "they are tried, in further rounds, only if the rounds without them leave the residual unexplained; "
+           "when after a round the model still explains less than half of the output variance (the failure test "
+           "above), the loop stops there and laws with internal states are not tried; a candidate met again on the "
+           "same model (same laws, values and pinned parameters) keeps its earlier trial, which a refit would repeat";
   }
 };
 
