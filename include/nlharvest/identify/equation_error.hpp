@@ -111,16 +111,23 @@ Eigen::VectorXd law_force_column(const Model& model, std::size_t law, const Equa
 }
 
 /// Unweighted force residual e_i = drive - M a - sum f of the model at every sample (laws with
-/// internal states from their state history along the records, see law_force_column).
+/// internal states from their state history along the records, see law_force_column; with
+/// `state_columns`, their columns are kept there by law index).
 template <class Model>
-Eigen::VectorXd force_residual(const Model& model, const EquationErrorData& data) {
+Eigen::VectorXd force_residual(const Model& model, const EquationErrorData& data,
+                               std::map<std::size_t, Eigen::VectorXd>* state_columns = nullptr) {
   Eigen::VectorXd e(Eigen::Index(data.samples.size()));
   for (std::size_t i = 0; i < data.samples.size(); ++i) {
     const auto& s = data.samples[i];
     e[Eigen::Index(i)] = s.drive - model.M * s.a - model.total_force_without_states(s.z, s.v);
   }
-  for (std::size_t law = 0; law < Model::law_count; ++law)
-    if (Model::has_states(law) && model.active(law)) e -= law_force_column(model, law, data);
+  if (state_columns) state_columns->clear();
+  for (std::size_t law = 0; law < Model::law_count; ++law) {
+    if (!Model::has_states(law) || !model.active(law)) continue;
+    Eigen::VectorXd column = law_force_column(model, law, data);
+    e -= column;
+    if (state_columns) (*state_columns)[law] = std::move(column);
+  }
   return e;
 }
 
@@ -144,12 +151,18 @@ struct EquationErrorProblem {
   const EquationErrorData* data;
   std::vector<std::size_t> free;
   std::vector<ModelParameter> info;
+  // The laws with internal states' force columns at the last residual's parameter values: LM
+  // asks for the Jacobian where it last evaluated the residual, and each column is an
+  // integration along the records.
+  mutable std::vector<double> last_values{};
+  mutable std::map<std::size_t, Eigen::VectorXd> last_state_columns{};
 
   Model with(const Eigen::VectorXd& q) const { return with_free_values(base, free, q); }
   Eigen::VectorXd start() const { return free_values(base, free); }
   void residual(const Eigen::VectorXd& q, Eigen::VectorXd& r) const {
     const Model m = with(q);
-    r = force_residual(m, *data);
+    r = force_residual(m, *data, &last_state_columns);
+    last_values = m.values();
     for (std::size_t i = 0; i < data->samples.size(); ++i) r[Eigen::Index(i)] *= data->samples[i].weight;
   }
   void jacobian(const Eigen::VectorXd& q, const Eigen::VectorXd&, Eigen::MatrixXd& J) const {
@@ -157,6 +170,7 @@ struct EquationErrorProblem {
     J.resize(Eigen::Index(N), Eigen::Index(free.size()));
     const Model m0 = with(q);
     std::map<std::size_t, Eigen::VectorXd> at_q;   // each law's force at q, computed once
+    if (m0.values() == last_values) at_q = last_state_columns;
     for (std::size_t k = 0; k < free.size(); ++k) {
       const ModelParameter& par = info[free[k]];
       if (par.law < 0) {  // M: d e / d M = -a

@@ -8,6 +8,10 @@
 //   than `min_holdout_improvement` AND the training BIC falls,
 //   BIC = n_eff ln(cost) + k ln(n_eff), n_eff = residuals / (autocorrelation inflation);
 //   of the significant trials of a round the one with the lowest BIC is kept.
+// A start that explains less than half of the output variance gets rounds only while they
+// rescue it: the loop stops after a round that leaves it failing. A trial is a deterministic
+// function of the model it builds on, the candidate and the data, so a candidate met again on
+// an unchanged model (the round of the laws with internal states after the others) keeps its trial.
 // Every candidate is fitted in full from its best starts; short output-error
 // fits only rank the starts (they once vetoed a softening spring a full fit
 // accepts). The equation error alone is misled by the filter at velocity

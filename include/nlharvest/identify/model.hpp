@@ -149,23 +149,28 @@ void add_force_along(const L& law, const std::vector<double>& t, const std::vect
   };
   law.rest_state(s.data());
   if (!t.empty()) F[0] += law.force(z[0], v[0], s.data());
+  Vec rate_start;   // the rate at the interval's start (the first substep's f0)
+  Mat J_end;        // the Jacobian at its end, at the states at its start
   for (std::size_t k = 1; k < t.size(); ++k) {
     const double span = t[k] - t[k - 1];
     // the states' rate (the Jacobian's largest entry) at both ends of the interval
-    rate(z[k - 1], v[k - 1], s, ds, &J);
+    rate(z[k - 1], v[k - 1], s, rate_start, &J);
     double stiff = J.cwiseAbs().maxCoeff();
-    rate(z[k], v[k], s, ds, &J);
-    stiff = span * std::max(stiff, J.cwiseAbs().maxCoeff());
+    rate(z[k], v[k], s, ds, &J_end);
+    stiff = span * std::max(stiff, J_end.cwiseAbs().maxCoeff());
     const int steps = int(std::clamp(std::ceil(stiff / 0.5), 1.0, 64.0));
     const double h = span / steps, theta = stiff / steps <= 1.0 ? 0.5 : 1.0;
     for (int q = 0; q < steps; ++q) {
       const double a0 = double(q) / steps, a1 = double(q + 1) / steps;
       const double z1 = z[k - 1] + a1 * (z[k] - z[k - 1]), v1 = v[k - 1] + a1 * (v[k] - v[k - 1]);
       Vec f0;
-      rate(z[k - 1] + a0 * (z[k] - z[k - 1]), v[k - 1] + a0 * (v[k] - v[k - 1]), s, f0, nullptr);
+      if (q == 0) f0 = rate_start;   // the same point as the stiffness estimate's first
+      else rate(z[k - 1] + a0 * (z[k] - z[k - 1]), v[k - 1] + a0 * (v[k] - v[k - 1]), s, f0, nullptr);
       Vec s1 = s, f1;
       for (int it = 0; it < 12; ++it) {   // Newton on s1 - s - h ((1 - theta) f0 + theta f1) = 0
-        rate(z1, v1, s1, f1, &J);
+        // a single substep starts Newton where the stiffness estimate's second point was
+        if (it == 0 && steps == 1 && z1 == z[k] && v1 == v[k]) f1 = ds, J = J_end;
+        else rate(z1, v1, s1, f1, &J);
         const Vec g = s1 - s - h * ((1.0 - theta) * f0 + theta * f1);
         const Vec step = (Mat::Identity() - theta * h * J).partialPivLu().solve(g);
         s1 -= step;
