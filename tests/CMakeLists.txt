@@ -1,12 +1,25 @@
 find_package(Catch2 2 REQUIRED)
 include(Catch)
 
+# nlh_test_support: the identification solvers on the default model, instantiated once
+# (tests/support/identify_fixture.cpp) for every test that includes identify_fixture.hpp.
+add_library(nlh_test_support STATIC support/identify_fixture.cpp)
+target_include_directories(nlh_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(nlh_test_support PUBLIC nlharvest::nlharvest Catch2::Catch2)
+target_compile_options(nlh_test_support PRIVATE ${NLH_WARNINGS})
+
 # Every tests/test_*.cpp is one test program; its TEST_CASEs are registered with ctest.
 file(GLOB NLH_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 foreach(source ${NLH_TEST_SOURCES})
   get_filename_component(name ${source} NAME_WE)
   add_executable(${name} ${source})
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_link_libraries(${name} PRIVATE nlh_app_support Catch2::Catch2WithMain)
+  # Only the programs that use the compiled fixture link (and so wait for) the library.
+  file(STRINGS ${source} uses_support REGEX "#include \"support/identify_fixture.hpp\"")
+  if(uses_support)
+    target_link_libraries(${name} PRIVATE nlh_test_support)
+  endif()
   target_compile_options(${name} PRIVATE ${NLH_WARNINGS})
   target_compile_definitions(${name} PRIVATE NLH_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                              NLH_BINARY_DIR="${PROJECT_BINARY_DIR}")
@@ -17,3 +30,4 @@ endforeach()
 add_test(NAME cluster_sweep_array
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cluster_sweep_test.sh ${PROJECT_SOURCE_DIR}
                  ${PROJECT_BINARY_DIR}/apps ${CMAKE_CURRENT_BINARY_DIR}/cluster_sweep)
+

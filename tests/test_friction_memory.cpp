@@ -3,7 +3,9 @@
 // the energy balance and identification.
 #include <catch2/catch.hpp>
 
-#include <nlharvest/nlharvest.hpp>
+#include <nlharvest/harmonic_balance.hpp>
+
+#include "support/identify_fixture.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -12,6 +14,7 @@
 #include <vector>
 
 using namespace nlh;
+using namespace nlh::test;
 
 namespace {
 static_assert(check_force_law<DahlFriction>());
@@ -339,17 +342,12 @@ TEST_CASE("a switched-off law with memory exerts no force and holds its states a
 }
 
 namespace {
-constexpr double m_true = 2.0, M_true = 2.5, k_true = 1974.0, c1_true = 3.0, fc_true = 1.0, z_ps_true = 4e-3;
+constexpr double fc_true = 1.0, z_ps_true = 4e-3;
 // Records of a rig whose friction has pre-sliding (Dahl, 4 mm), as in the issue.
 std::vector<Record> dahl_rig_records(unsigned seed) {
-  SteppedSinePlan plan;
-  plan.frequencies_hz = {4, 5, 6};
-  plan.amplitudes = {0.002, 0.004};
-  plan.duration_s = 10;
-  plan.sample_rate_hz = 300;
-  plan.ramp_s = 2;
   return virtual_stepped_sine(m_true, M_true, Forces(LinearViscous{c1_true}, DahlFriction{fc_true, z_ps_true}),
-                              LinearSpring{k_true}, plan, Noise{}, seed);
+                              LinearSpring{k_true}, stepped_sine_plan({4, 5, 6}, {0.002, 0.004}, 10, 300, 2), Noise{},
+                              seed);
 }
 }  // namespace
 
@@ -386,15 +384,7 @@ std::vector<Record> lugre_rig_records(const SteppedSinePlan& plan, unsigned seed
 }
 // Few short records: the loop tries every candidate of the default model, so the record length
 // sets the test's cost.
-SteppedSinePlan short_plan() {
-  SteppedSinePlan plan;
-  plan.frequencies_hz = {4, 5, 6};
-  plan.amplitudes = {0.003};
-  plan.duration_s = 6;
-  plan.sample_rate_hz = 200;
-  plan.ramp_s = 1;
-  return plan;
-}
+SteppedSinePlan short_plan() { return stepped_sine_plan({4, 5, 6}, {0.003}, 6, 200, 1); }
 
 // The loop as a user runs it (default model, default start, nothing declared): the friction law
 // must be named, put in place of the Coulomb term it generalises, and every parameter of the
@@ -411,16 +401,13 @@ void check_found_in_place_of_coulomb(const std::vector<Record>& records, const s
            << "%, " << id.seconds << " s, " << id.simulations << " simulations");
   CHECK(replaced == "replaced coulomb_friction by " + law);
   REQUIRE(id.effects_added.size() == 1);
-  CHECK(id.effects_added.front() == law);
   CHECK(id.terms_dropped == std::vector<std::string>{"coulomb_friction"});
+  check_found(id, law, truth);
   for (const auto& [name, value] : truth) {
-    REQUIRE(id.after.parameters.count(name) == 1);
     const auto& p = id.after.parameters.at(name);
     INFO(name << " = " << p.value << " +- " << p.standard_error << " (true " << value << ")");
-    CHECK(std::abs(p.value - value) <= 3.0 * p.standard_error);
     CHECK(p.standard_error <= 0.2 * std::abs(value));  // and identified, not merely not refuted
   }
-  CHECK(id.after.errors.holdout <= 0.5 * id.before.errors.holdout);
 }
 }  // namespace
 

@@ -4,7 +4,7 @@
 // writes a complete report or none at all.
 #include <catch2/catch.hpp>
 
-#include <nlharvest/nlharvest.hpp>
+#include "support/identify_fixture.hpp"
 
 #include <unistd.h>
 
@@ -15,44 +15,25 @@
 #include <string>
 
 using namespace nlh;
+using namespace nlh::test;
 
 namespace {
-constexpr double m_true = 2.0, M_true = 2.5, k_true = 1974.0, c1_true = 3.0, fs_true = 1.0;
+const SteppedSinePlan plan = stepped_sine_plan({4, 5, 6, 7}, {0.002, 0.004}, 10, 300, 2);
 
-template <class Extra>
-Identification<DefaultModel<>> identify_with(const Extra& extra, unsigned seed) {
-  SteppedSinePlan plan;
-  plan.frequencies_hz = {4, 5, 6, 7};
-  plan.amplitudes = {0.002, 0.004};
-  plan.duration_s = 10;
-  plan.sample_rate_hz = 300;
-  plan.ramp_s = 2;
-  const auto records = virtual_stepped_sine(m_true, M_true, Forces(LinearViscous{c1_true}, CoulombFriction{fs_true}),
-                                            Forces(LinearSpring{k_true}, extra), plan, Noise{}, seed);
-  return identify<DefaultModel<>>(make_dataset(records));
-}
-
-void check_found(const Identification<DefaultModel<>>& id, const std::string& effect, const std::string& parameter,
-                 double truth) {
+// Found, and what is left is explained.
+void check_found_explained(const Identification<DefaultModel<>>& id, const std::string& effect,
+                           const std::string& parameter, double truth) {
+  check_found(id, effect, {{parameter, truth}});
   INFO(summary(id));
-  REQUIRE(id.effects_added.size() >= 1);
-  CHECK(id.effects_added.front() == effect);
-  const auto& p = id.after.parameters.at(parameter);
-  CHECK(std::abs(p.value - truth) <= 3.0 * p.standard_error);
-  CHECK(id.after.errors.holdout <= 0.5 * id.before.errors.holdout);
   CHECK_FALSE(id.unexplained_residual);
 }
 }  // namespace
 
 TEST_CASE("no extra effect: the loop adds none and recovers the start parameters") {
-  const auto id = identify_with(NoForce{}, 11);
+  const auto id = identify_with(NoForce{}, plan, 11);
+  check_nothing_added(id);
   INFO(summary(id));
-  CHECK(id.effects_added.empty());
-  CHECK(id.terms_dropped.empty());
-  CHECK_FALSE(id.unexplained_residual);
-  for (const auto& [name, truth] : std::map<std::string, double>{{"M", M_true}, {"linear_damping.c1", c1_true},
-                                                                 {"coulomb_friction.fs", fs_true},
-                                                                 {"linear_stiffness.k", k_true}}) {
+  for (const auto& [name, truth] : base_parameters()) {
     const auto& p = id.after.parameters.at(name);
     INFO(name << " = " << p.value << " +- " << p.standard_error);
     CHECK(std::abs(p.value - truth) <= 3.0 * p.standard_error);
@@ -61,19 +42,19 @@ TEST_CASE("no extra effect: the loop adds none and recovers the start parameters
 }
 
 TEST_CASE("undeclared cubic stiffness is found") {
-  check_found(identify_with(CubicSpring{2e6}, 12), "cubic_stiffness", "cubic_stiffness.k3", 2e6);
+  check_found_explained(identify_with(CubicSpring{2e6}, plan, 12), "cubic_stiffness", "cubic_stiffness.k3", 2e6);
 }
 
 TEST_CASE("undeclared cubic damping is found") {
-  check_found(identify_with(CubicViscous{20.0}, 13), "cubic_damping", "cubic_damping.c3", 20.0);
+  check_found_explained(identify_with(CubicViscous{20.0}, plan, 13), "cubic_damping", "cubic_damping.c3", 20.0);
 }
 
 TEST_CASE("undeclared asymmetric friction (a force offset while sliding) is found") {
-  check_found(identify_with(ForceOffset{0.5}, 14), "force_offset", "force_offset.f0", 0.5);
+  check_found_explained(identify_with(ForceOffset{0.5}, plan, 14), "force_offset", "force_offset.f0", 0.5);
 }
 
 TEST_CASE("two undeclared effects at once are both found") {
-  const auto id = identify_with(Forces(CubicSpring{2e6}, ForceOffset{0.5}), 15);
+  const auto id = identify_with(Forces(CubicSpring{2e6}, ForceOffset{0.5}), plan, 15);
   INFO(summary(id));
   REQUIRE(id.effects_added.size() == 2);
   CHECK(std::find(id.effects_added.begin(), id.effects_added.end(), "cubic_stiffness") != id.effects_added.end());
@@ -121,14 +102,8 @@ TEST_CASE("nlh-identify writes a complete report, and --validate re-uses it; bad
   const fs::path dir = fs::temp_directory_path() / ("nlh_identify_test_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   fs::create_directories(dir / "data");
-  SteppedSinePlan plan;
-  plan.frequencies_hz = {4, 6, 7};
-  plan.amplitudes = {0.003};
-  plan.duration_s = 6;
-  plan.sample_rate_hz = 250;
-  plan.ramp_s = 1;
-  for (const auto& r : virtual_stepped_sine(m_true, M_true, Forces(LinearViscous{c1_true}, CoulombFriction{fs_true}),
-                                            LinearSpring{k_true}, plan, Noise{}, 3)) {
+  for (const auto& r : virtual_stepped_sine(m_true, M_true, base_damping(), LinearSpring{k_true},
+                                            stepped_sine_plan({4, 6, 7}, {0.003}, 6, 250, 1), Noise{}, 3)) {
     std::ofstream out(dir / "data" / (r.name + ".csv"));
     write_record(out, r);
   }

@@ -6,29 +6,23 @@
 // no effect added. Small data sets (10 s at 300 Hz, 4-6 records).
 #include <catch2/catch.hpp>
 
-#include <nlharvest/nlharvest.hpp>
+#include "support/identify_fixture.hpp"
 
 #include <chrono>
-#include <map>
 #include <cmath>
 #include <string>
 
 using namespace nlh;
+using namespace nlh::test;
 
 namespace {
-constexpr double m_true = 2.0, M_true = 2.5, k_true = 1974.0, c1_true = 3.0, fs_true = 1.0;
 constexpr double c_a_true = 1.5;   // c+ = 4.5, c- = 1.5 N s/m
 constexpr double k2_true = 2e4;    // N/m^2: |k2 z| / k = 10% at z = 10 mm
 
 template <class Damping, class Stiffness>
 std::vector<Record> stepped_sine_records(const Damping& damping, const Stiffness& stiffness, unsigned seed) {
-  SteppedSinePlan plan;
-  plan.frequencies_hz = {4, 5, 6};
-  plan.amplitudes = {0.002, 0.004};
-  plan.duration_s = 10;
-  plan.sample_rate_hz = 300;
-  plan.ramp_s = 2;
-  return virtual_stepped_sine(m_true, M_true, damping, stiffness, plan, Noise{}, seed);
+  return virtual_stepped_sine(m_true, M_true, damping, stiffness,
+                              stepped_sine_plan({4, 5, 6}, {0.002, 0.004}, 10, 300, 2), Noise{}, seed);
 }
 
 template <class Damping, class Stiffness>
@@ -54,21 +48,18 @@ Identification<DefaultModel<>> identify_timed(const std::vector<Record>& records
   return id;
 }
 
-void check_found(const Identification<DefaultModel<>>& id, const std::string& effect, const std::string& parameter,
-                 double truth) {
+// The only effect added, and it lowers the held-out error.
+void check_found_alone(const Identification<DefaultModel<>>& id, const std::string& effect, const std::string& parameter,
+                       double truth) {
+  check_first_effect(id, effect, {{parameter, truth}});
   INFO(summary(id));
-  REQUIRE(id.effects_added.size() >= 1);
-  CHECK(id.effects_added.front() == effect);
   CHECK(id.effects_added.size() == 1);   // nothing else is "found"
-  REQUIRE(id.after.parameters.count(parameter) == 1);
   const auto& p = id.after.parameters.at(parameter);
   WARN(parameter << " = " << p.value << " +- " << p.standard_error << " (true " << truth << "); held-out NRMSE "
                  << id.before.errors.holdout << " -> " << id.after.errors.holdout << " %");
-  CHECK(std::abs(p.value - truth) <= 3.0 * p.standard_error);
   CHECK(id.after.errors.holdout < id.before.errors.holdout);
 }
 
-const auto base_damping = Forces(LinearViscous{c1_true}, CoulombFriction{fs_true});
 const auto asymmetric_damping = Forces(LinearViscous{c1_true}, CoulombFriction{fs_true}, AsymmetricDamping{c_a_true});
 const auto base_spring = LinearSpring{k_true};
 const auto asymmetric_spring = Forces(LinearSpring{k_true}, AsymmetricStiffness{k2_true});
@@ -76,37 +67,33 @@ const auto asymmetric_spring = Forces(LinearSpring{k_true}, AsymmetricStiffness{
 
 TEST_CASE("asymmetric damping is found from stepped-sine records") {
   const auto id = identify_timed(stepped_sine_records(asymmetric_damping, base_spring, 31), "asymmetric damping, stepped sine");
-  check_found(id, "asymmetric_damping", "asymmetric_damping.c_a", c_a_true);
+  check_found_alone(id, "asymmetric_damping", "asymmetric_damping.c_a", c_a_true);
 }
 
 TEST_CASE("asymmetric damping is found from multisine records") {
   const auto id = identify_timed(broadband_records(ExcitationKind::multisine, asymmetric_damping, base_spring, 32),
                                  "asymmetric damping, multisine");
-  check_found(id, "asymmetric_damping", "asymmetric_damping.c_a", c_a_true);
+  check_found_alone(id, "asymmetric_damping", "asymmetric_damping.c_a", c_a_true);
 }
 
 TEST_CASE("asymmetric stiffness is found from stepped-sine records") {
-  const auto id = identify_timed(stepped_sine_records(base_damping, asymmetric_spring, 33), "asymmetric stiffness, stepped sine");
-  check_found(id, "asymmetric_stiffness", "asymmetric_stiffness.k2", k2_true);
+  const auto id = identify_timed(stepped_sine_records(base_damping(), asymmetric_spring, 33), "asymmetric stiffness, stepped sine");
+  check_found_alone(id, "asymmetric_stiffness", "asymmetric_stiffness.k2", k2_true);
 }
 
 TEST_CASE("asymmetric stiffness is found from multisine records") {
-  const auto id = identify_timed(broadband_records(ExcitationKind::multisine, base_damping, asymmetric_spring, 34),
+  const auto id = identify_timed(broadband_records(ExcitationKind::multisine, base_damping(), asymmetric_spring, 34),
                                  "asymmetric stiffness, multisine");
-  check_found(id, "asymmetric_stiffness", "asymmetric_stiffness.k2", k2_true);
+  check_found_alone(id, "asymmetric_stiffness", "asymmetric_stiffness.k2", k2_true);
 }
 
 namespace {
 void check_no_false_discovery(ExcitationKind kind, unsigned seed) {
-  const auto id = identify_timed(broadband_records(kind, base_damping, base_spring, seed),
+  const auto id = identify_timed(broadband_records(kind, base_damping(), base_spring, seed),
                                  std::string("base model, ") + to_string(kind));
+  check_nothing_added(id);
   INFO(summary(id));
-  CHECK(id.effects_added.empty());
-  CHECK(id.terms_dropped.empty());
-  CHECK_FALSE(id.unexplained_residual);
-  for (const auto& [name, truth] : std::map<std::string, double>{{"M", M_true}, {"linear_damping.c1", c1_true},
-                                                                 {"coulomb_friction.fs", fs_true},
-                                                                 {"linear_stiffness.k", k_true}}) {
+  for (const auto& [name, truth] : base_parameters()) {
     const auto& p = id.after.parameters.at(name);
     // The standard errors count the displacement noise only, not the noise of the measured
     // base acceleration that drives the simulation, so the start parameters are held to 1%

@@ -8,48 +8,17 @@
 // run time modest.
 #include <catch2/catch.hpp>
 
-#include <nlharvest/nlharvest.hpp>
-
-#include <cmath>
-#include <map>
-#include <string>
+#include "support/identify_fixture.hpp"
 
 using namespace nlh;
+using namespace nlh::test;
 
 namespace {
-constexpr double m_true = 2.0, M_true = 2.5, k_true = 1974.0, c1_true = 3.0, fs_true = 1.0;
-
-template <class Extra>
-Identification<DefaultModel<>> identify_with(const Extra& extra, unsigned seed) {
-  SteppedSinePlan plan;
-  plan.frequencies_hz = {4, 5, 6};
-  plan.amplitudes = {0.002, 0.004};
-  plan.duration_s = 10;
-  plan.sample_rate_hz = 300;
-  plan.ramp_s = 2;
-  const auto records = virtual_stepped_sine(m_true, M_true, Forces(LinearViscous{c1_true}, CoulombFriction{fs_true}),
-                                            Forces(LinearSpring{k_true}, extra), plan, Noise{}, seed);
-  return identify<DefaultModel<>>(make_dataset(records));
-}
-
-// relative_floor: an error the standard error does not count may be allowed on top of 3 se.
-void check_found(const Identification<DefaultModel<>>& id, const std::string& effect,
-                 const std::map<std::string, double>& truth, double relative_floor = 0.0) {
-  INFO(summary(id));
-  REQUIRE(id.effects_added.size() >= 1);
-  CHECK(id.effects_added.front() == effect);
-  for (const auto& [name, value] : truth) {
-    REQUIRE(id.after.parameters.count(name) == 1);
-    const auto& p = id.after.parameters.at(name);
-    INFO(name << " = " << p.value << " +- " << p.standard_error << " (true " << value << ")");
-    CHECK(std::abs(p.value - value) <= 3.0 * p.standard_error + relative_floor * std::abs(value));
-  }
-  CHECK(id.after.errors.holdout <= 0.5 * id.before.errors.holdout);
-}
+const SteppedSinePlan plan = stepped_sine_plan({4, 5, 6}, {0.002, 0.004}, 10, 300, 2);
 }  // namespace
 
 TEST_CASE("undeclared quadratic damping is found, not mistaken for cubic damping") {
-  check_found(identify_with(QuadraticViscous{20.0}, 16), "quadratic_damping", {{"quadratic_damping.c2", 20.0}});
+  check_found(identify_with(QuadraticViscous{20.0}, plan, 16), "quadratic_damping", {{"quadratic_damping.c2", 20.0}});
 }
 
 // The end-stop parameters come out to 0.05% (kc 4002.25 +- 0.46, gap 8.0018 +- 0.0005 mm): 3-5
@@ -57,7 +26,7 @@ TEST_CASE("undeclared quadratic damping is found, not mistaken for cubic damping
 // measured base acceleration that drives the simulation, nor the integrator's error.
 // So 0.1% is allowed on top of 3 se here.
 TEST_CASE("undeclared end stops are found, not mistaken for cubic stiffness") {
-  check_found(identify_with(EndStops{4000.0, 0.008}, 17), "end_stops", {{"end_stops.kc", 4000.0}, {"end_stops.gap", 0.008}},
+  check_found(identify_with(EndStops{4000.0, 0.008}, plan, 17), "end_stops", {{"end_stops.kc", 4000.0}, {"end_stops.gap", 0.008}},
               1e-3);
 }
 
@@ -65,6 +34,6 @@ TEST_CASE("undeclared end stops are found, not mistaken for cubic stiffness") {
 // that drives the simulation moves breakaway, and fs_excess comes out 0.18% high (3.1 se) with the
 // drive low-passed at 29 Hz, 0.24% at 60 Hz, 0.25% at 100 Hz.
 TEST_CASE("undeclared Stribeck friction (higher at rest than sliding) is found") {
-  check_found(identify_with(StribeckFriction{0.0, 1.0, 0.01}, 18), "stribeck_friction",
+  check_found(identify_with(StribeckFriction{0.0, 1.0, 0.01}, plan, 18), "stribeck_friction",
               {{"stribeck_friction.fs_excess", 1.0}, {"stribeck_friction.vs", 0.01}}, 1e-3);
 }

@@ -4,7 +4,7 @@
 // closed-loop record without controller gains gets its controller fitted.
 #include <catch2/catch.hpp>
 
-#include <nlharvest/nlharvest.hpp>
+#include "support/identify_fixture.hpp"
 
 #include "nlh_app/identify_app.hpp"
 
@@ -243,9 +243,7 @@ TEST_CASE("clean force-driven broadband records: no effect added and no unexplai
                                                  << " m (z noise " << g.z_noise_floor_m << " m, force noise through the model "
                                                  << g.input_noise_floor_m << " m), ratio " << g.residual_to_noise << "; "
                                                  << seconds << " s");
-  CHECK(id.effects_added.empty());
-  CHECK(id.terms_dropped.empty());
-  CHECK_FALSE(id.unexplained_residual);
+  nlh::test::check_nothing_added(id);
   // the force sensor's noise is what the z-only floor missed: counted alone, the verdict fires
   CHECK(g.output_residual_rms_m > IdentifyOptions{}.unexplained_ratio * g.z_noise_floor_m);
   CHECK(g.residual_to_noise < 2.0);

@@ -2,8 +2,8 @@
 #include <catch2/catch.hpp>
 
 #include <nlharvest/identify/record.hpp>
-#include <nlharvest/identify/virtual_rig.hpp>
-#include <nlharvest/simulate.hpp>
+
+#include "support/virtual_rig_fixture.hpp"
 
 #include <filesystem>
 #include <fstream>
@@ -59,13 +59,8 @@ TEST_CASE("a_base is preferred over y; y alone is differentiated twice") {
 }
 
 TEST_CASE("virtual rig records round-trip through the reader and start from rest") {
-  SteppedSinePlan plan;
-  plan.frequencies_hz = {0.8, 1.2};
-  plan.amplitudes = {0.01};
-  plan.duration_s = 5;
-  plan.sample_rate_hz = 200;
-  const auto records = virtual_stepped_sine(1.0, 1.0, Forces(LinearViscous{0.5}, CoulombFriction{0.2}),
-                                            LinearSpring{40.0}, plan, Noise{}, 7);
+  const auto records = virtual_stepped_sine(1.0, 1.0, Forces(LinearViscous{0.5}, CoulombFriction{0.2}), LinearSpring{40.0},
+                                            nlh::test::stepped_sine_plan({0.8, 1.2}, {0.01}, 5, 200, 2), Noise{}, 7);
   REQUIRE(records.size() == 2);
   const auto dir = std::filesystem::temp_directory_path() / "nlh_test_records";
   std::filesystem::create_directories(dir);

@@ -6,8 +6,7 @@
 // with internal states included (evaluated along the records' motion).
 #include <catch2/catch.hpp>
 
-#include <nlharvest/nlharvest.hpp>
-#include <nlharvest/identify/residual_surface.hpp>
+#include "support/identify_fixture.hpp"
 
 #include <unistd.h>
 
@@ -21,23 +20,14 @@
 #include "nlh_app/identify_app.hpp"
 
 using namespace nlh;
+using namespace nlh::test;
 
 namespace {
-constexpr double m_true = 2.0, M_true = 2.5, k_true = 1974.0, c1_true = 3.0, fs_true = 1.0;
-
 using TestModel = DefaultModel<>;   // holds laws with internal states (friction with memory) among the candidates
 
 template <class Extra>
 DataSet records_with(const Extra& extra, unsigned seed) {
-  SteppedSinePlan plan;
-  plan.frequencies_hz = {4, 5, 6};
-  plan.amplitudes = {0.002, 0.004};
-  plan.duration_s = 6;
-  plan.sample_rate_hz = 300;
-  plan.ramp_s = 1;
-  const auto records = virtual_stepped_sine(m_true, M_true, Forces(LinearViscous{c1_true}, CoulombFriction{fs_true}),
-                                            Forces(LinearSpring{k_true}, extra), plan, Noise{}, seed);
-  return make_dataset(records);
+  return make_dataset(base_rig_records(extra, stepped_sine_plan({4, 5, 6}, {0.002, 0.004}, 6, 300, 1), seed));
 }
 
 TestModel base_model(const DataSet& d, const EquationErrorData& ee) {

@@ -5,7 +5,9 @@
 // 300 Hz) on the base model of the identification tests.
 #include <catch2/catch.hpp>
 
-#include <nlharvest/nlharvest.hpp>
+#include <nlharvest/identify/dataset.hpp>
+
+#include "support/virtual_rig_fixture.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -17,10 +19,10 @@
 #include <vector>
 
 using namespace nlh;
+using namespace nlh::test;
 
 namespace {
-constexpr double m_true = 2.0, M_true = 2.5, k_true = 1974.0, c1_true = 3.0, fs_true = 1.0;
-const auto damping = Forces(LinearViscous{c1_true}, CoulombFriction{fs_true});
+const auto damping = base_damping();
 // one model type for every test (one instantiation of the integrator); k3 < 0 softens
 Forces<LinearSpring, CubicSpring> spring(double k3 = 0.0) { return Forces(LinearSpring{k_true}, CubicSpring{k3}); }
 
