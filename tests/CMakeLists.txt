@@ -31,3 +31,10 @@ add_test(NAME cluster_sweep_array
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cluster_sweep_test.sh ${PROJECT_SOURCE_DIR}
                  ${PROJECT_BINARY_DIR}/apps ${CMAKE_CURRENT_BINARY_DIR}/cluster_sweep)
 
+# ctest -j starts the costliest cases first when it knows their cost; its own cost file
+# cannot hold names with spaces (CMake < 4), so the measured costs (tests/test_costs.txt,
+# written by scripts/test-costs.sh) are set as COST properties after the cases are
+# discovered. Included last, after every catch_discover_tests include.
+set(NLH_TEST_COSTS ${CMAKE_CURRENT_SOURCE_DIR}/test_costs.txt)
+configure_file(${CMAKE_CURRENT_SOURCE_DIR}/set_test_costs.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/set_test_costs.cmake @ONLY)
+set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${CMAKE_CURRENT_BINARY_DIR}/set_test_costs.cmake)
