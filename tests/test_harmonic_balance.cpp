@@ -5,12 +5,15 @@
 #include <nlharvest/harmonic_balance.hpp>
 #include <nlharvest/simulate.hpp>
 
+#include "support/hb_derivative_checks.hpp"
+
 #include <cmath>
 #include <sstream>
 #include <string>
 #include <vector>
 
 using namespace nlh;
+using nlh::test::check_hb_derivatives;
 
 namespace {
 constexpr double m1 = 1.0, wn = 2.0 * pi, k1 = m1 * wn * wn;
@@ -108,35 +111,7 @@ TEST_CASE("analytic Jacobian and parameter derivatives equal finite differences"
   MultiHarmonicSolver<decltype(osc)> solver(osc, o);
   Eigen::VectorXd x(9);
   x << 0.01, 0.08, -0.05, 0.02, 0.01, -0.01, 0.004, 0.002, -0.003;
-  solver.evaluate(x, true);
-  const Eigen::MatrixXd J = solver.jacobian();
-  const Eigen::VectorXd dw = solver.dR_dw(), dY = solver.dR_dY();
-  Eigen::MatrixXd Jfd(9, 9);
-  const double h = 1e-6;
-  for (int c = 0; c < 9; ++c) {
-    Eigen::VectorXd xp = x, xm = x;
-    xp[c] += h;
-    xm[c] -= h;
-    solver.evaluate(xp, false);
-    const Eigen::VectorXd Rp = solver.residual();
-    solver.evaluate(xm, false);
-    Jfd.col(c) = (Rp - solver.residual()) / (2 * h);
-  }
-  CHECK((J - Jfd).norm() < 1e-7 * J.norm());
-  const double w = 0.8 * wn;
-  solver.set_frequency(w + h);
-  solver.evaluate(x, false);
-  Eigen::VectorXd Rp = solver.residual();
-  solver.set_frequency(w - h);
-  solver.evaluate(x, false);
-  CHECK(((Rp - solver.residual()) / (2 * h) - dw).norm() < 1e-7 * dw.norm());
-  solver.set_frequency(w);
-  solver.set_amplitude(0.1 + h);
-  solver.evaluate(x, false);
-  Rp = solver.residual();
-  solver.set_amplitude(0.1 - h);
-  solver.evaluate(x, false);
-  CHECK(((Rp - solver.residual()) / (2 * h) - dY).norm() < 1e-7 * dY.norm());
+  check_hb_derivatives(solver, x, 0.8 * wn, 0.1, 1e-6, 1e-7);
 }
 
 TEST_CASE("asymmetric laws: the constant term carries the offset; powers balance") {

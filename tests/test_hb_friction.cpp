@@ -7,6 +7,8 @@
 #include <nlharvest/harmonic_balance.hpp>
 #include <nlharvest/simulate.hpp>
 
+#include "support/hb_derivative_checks.hpp"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -14,6 +16,7 @@
 #include <vector>
 
 using namespace nlh;
+using nlh::test::check_hb_derivatives;
 
 namespace {
 constexpr double m1 = 1.0, wn = 2.0 * pi, k1 = m1 * wn * wn, c1 = 1.343, fs = 1.0;
@@ -51,36 +54,8 @@ TEST_CASE("exact friction: the dynamic Lagrangian Jacobian equals finite differe
   const PeriodicSolution at_x = solver.describe(x, 0, 0.0);
   REQUIRE(at_x.stick_fraction > 0.0);  // both kinds of sample are exercised
   REQUIRE(at_x.stick_fraction < 1.0);
-  solver.evaluate(x, true);
-  const Eigen::MatrixXd J = solver.jacobian();
-  const Eigen::VectorXd dw = solver.dR_dw(), dY = solver.dR_dY();
   // small steps: the residual is piecewise smooth; no sample may change phase
-  const double h = 1e-9;
-  Eigen::MatrixXd Jfd(9, 9);
-  for (int c = 0; c < 9; ++c) {
-    Eigen::VectorXd xp = x, xm = x;
-    xp[c] += h;
-    xm[c] -= h;
-    solver.evaluate(xp, false);
-    const Eigen::VectorXd Rp = solver.residual();
-    solver.evaluate(xm, false);
-    Jfd.col(c) = (Rp - solver.residual()) / (2 * h);
-  }
-  CHECK((J - Jfd).norm() < 1e-5 * J.norm());
-  const double w = 0.9 * wn;
-  solver.set_frequency(w + h);
-  solver.evaluate(x, false);
-  Eigen::VectorXd Rp = solver.residual();
-  solver.set_frequency(w - h);
-  solver.evaluate(x, false);
-  CHECK(((Rp - solver.residual()) / (2 * h) - dw).norm() < 1e-5 * dw.norm());
-  solver.set_frequency(w);
-  solver.set_amplitude(0.03 + h);
-  solver.evaluate(x, false);
-  Rp = solver.residual();
-  solver.set_amplitude(0.03 - h);
-  solver.evaluate(x, false);
-  CHECK(((Rp - solver.residual()) / (2 * h) - dY).norm() < 1e-5 * dY.norm());
+  check_hb_derivatives(solver, x, 0.9 * wn, 0.03, 1e-9, 1e-5);
 }
 
 namespace {
