@@ -1,5 +1,9 @@
 find_package(Catch2 2 REQUIRED)
 include(Catch)
+# Catch2's own discovery script cuts a case name at ';' into two ctest cases that run
+# nothing; this copy keeps the name whole. `--warn NoTests` fails a case whose name
+# matches no test instead of passing it.
+set(_CATCH_DISCOVER_TESTS_SCRIPT ${PROJECT_SOURCE_DIR}/cmake/CatchAddTests.cmake)
 
 # nlh_test_support: the identification solvers on the default model, instantiated once
 # (tests/support/identify_fixture.cpp) for every test that includes identify_fixture.hpp.
@@ -23,7 +27,8 @@ foreach(source ${NLH_TEST_SOURCES})
   target_compile_options(${name} PRIVATE ${NLH_WARNINGS})
   target_compile_definitions(${name} PRIVATE NLH_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                              NLH_BINARY_DIR="${PROJECT_BINARY_DIR}")
-  catch_discover_tests(${name} PROPERTIES ENVIRONMENT "NLH_BIN=${PROJECT_BINARY_DIR}/apps")
+  catch_discover_tests(${name} EXTRA_ARGS --warn NoTests
+                       PROPERTIES ENVIRONMENT "NLH_BIN=${PROJECT_BINARY_DIR}/apps")
 endforeach()
 
 # The Slurm job-array script (scripts/cluster-sweep.sh), every task run locally and merged.
