@@ -475,6 +475,14 @@ class IdentificationLoop {
       if (info[j].law == int(law) && info[j].shape) s.push_back(j);
     return s;
   }
+  /// The law a trial adds (or puts in place of others) has no amplitude beyond drop_sigmas
+  /// standard errors: the drop rule's Wald test, applied before the law is kept, so that
+  /// a gain a law of negligible size brings (fitting noise at the floor) is not an effect.
+  bool trial_amplitudes_insignificant(const Trial& t) const {
+    const auto names = Model::law_names();
+    const auto it = std::find(names.begin(), names.end(), t.step.law);
+    return it != names.end() && amplitudes_insignificant(t.fit, std::size_t(it - names.begin()));
+  }
   /// Every amplitude of the law within drop_sigmas standard errors of zero (or at zero).
   bool amplitudes_insignificant(const FittedModel<Model>& fm, std::size_t law) const {
     const auto info = fm.model.parameters();
@@ -933,7 +941,7 @@ class IdentificationLoop {
       const Trial& t = trials[k];
       if (!t.fitted) continue;
       const double gain = 1.0 - t.step.holdout_score / current.score_holdout();
-      significant[k] = gain > o_.min_holdout_improvement && t.step.delta_bic < 0;
+      significant[k] = gain > o_.min_holdout_improvement && t.step.delta_bic < 0 && !trial_amplitudes_insignificant(t);
       if (significant[k] && (best < 0 || t.step.delta_bic < trials[std::size_t(best)].step.delta_bic)) best = int(k);
     }
     const int added_beside = best;
@@ -956,7 +964,10 @@ class IdentificationLoop {
                                                            "beside it (against its replacement, as an added effect "
                                                            "must; ") + buf + ")"
                     : significant[k] ? std::string("rejected: another trial has a lower BIC (") + buf + ")"
-                                     : std::string("rejected: not significant (") + buf + ")";
+                    : trial_amplitudes_insignificant(trials[k])
+                        ? std::string("rejected: its amplitudes are all within ") + detail::num_text(o_.drop_sigmas) +
+                              " standard errors of zero (" + buf + ")"
+                        : std::string("rejected: not significant (") + buf + ")";
     }
     return best;
   }
@@ -1022,14 +1033,15 @@ class IdentificationLoop {
                   "(less than half the output variance explained): then its effects are not a diagnosis. In each round every candidate is "
                   "fitted in full by output error (from the best of short fits from its %d best distinct starts), and, "
                   "if it generalises active laws, also in their place; a trial is significant when its held-out error falls "
-                  "by more than %.0f%% and the training BIC (n_eff ln cost + k ln n_eff, n_eff = residuals / "
-                  "autocorrelation inflation) falls; the significant trial with the lowest BIC is kept (a law added beside "
+                  "by more than %.0f%%, the training BIC (n_eff ln cost + k ln n_eff, n_eff = residuals / "
+                  "autocorrelation inflation) falls and some amplitude of its law lies beyond %.1f standard errors "
+                  "of zero; the significant trial with the lowest BIC is kept (a law added beside "
                   "the laws it generalises only if it beats its replacement trial by this rule); after every "
                   "round a law whose amplitudes are all within %.1f standard errors of zero is dropped unless the "
                   "held-out error worsens by more than %.0f%%; rounds repeat until no trial is significant; the "
                   "residual is unexplained when its rms exceeds %.1f times the noise floor after the loop",
                   o_.start_failure_nrmse, o_.starts_per_candidate, 100 * o_.min_holdout_improvement, o_.drop_sigmas,
-                  50 * o_.min_holdout_improvement, o_.unexplained_ratio);
+                  o_.drop_sigmas, 50 * o_.min_holdout_improvement, o_.unexplained_ratio);
     return std::string(r) + "; laws with internal states (friction with memory, each simulation a stiff integration) "
                             "are candidates from the first round when the start model's residual depends on the travel "
                             "since the last velocity reversal (at least " +
