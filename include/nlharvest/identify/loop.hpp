@@ -246,6 +246,7 @@ class IdentificationLoop {
     FittedModel<Model> fit;
     std::vector<std::size_t> pinned;
     bool fitted = false;
+    bool standard_errors = false;  // trial fits skip them; added to those that pass the error tests
   };
   // A start for a candidate: the model and what distinguishes it from the others
   // (its family - current output-error values or the whole equation-error model - and shape value).
@@ -479,6 +480,7 @@ class IdentificationLoop {
   /// standard errors: the drop rule's Wald test, applied before the law is kept, so that
   /// a gain a law of negligible size brings (fitting noise at the floor) is not an effect.
   bool trial_amplitudes_insignificant(const Trial& t) const {
+    if (!t.standard_errors) return false;  // not judged: the trial failed the error tests already
     const auto names = Model::law_names();
     const auto it = std::find(names.begin(), names.end(), t.step.law);
     return it != names.end() && amplitudes_insignificant(t.fit, std::size_t(it - names.begin()));
@@ -707,13 +709,14 @@ class IdentificationLoop {
     std::stable_sort(trials.begin(), trials.end(), [](const Trial& a, const Trial& b) {
       return a.step.screen_reduction_percent > b.step.screen_reduction_percent;
     });
+    complete_passing_trials(trials, current);
     const int best = decide(trials, current);
     for (const Trial& t : trials) out_.steps.push_back(t.step);
     if (best < 0) return false;
     say("round " + std::to_string(round) + ": " + trials[std::size_t(best)].step.decision);
     current = trials[std::size_t(best)].fit;
     pinned_ = trials[std::size_t(best)].pinned;
-    add_standard_errors(current, pinned_);
+    if (!trials[std::size_t(best)].standard_errors) add_standard_errors(current, pinned_);
     out_.steps[out_.steps.size() - trials.size() + std::size_t(best)].parameters = current.parameters;
     return true;
   }
@@ -933,6 +936,21 @@ class IdentificationLoop {
     });
   }
 
+  /// The held-out and BIC parts of the significance rule.
+  bool passes_error_tests(const Trial& t, const FittedModel<Model>& current) const {
+    const double gain = 1.0 - t.step.holdout_score / current.score_holdout();
+    return gain > o_.min_holdout_improvement && t.step.delta_bic < 0;
+  }
+  /// The Wald part needs the standard errors that trial fits skip: computed for the trials
+  /// that pass the error tests (a few per round).
+  void complete_passing_trials(std::vector<Trial>& trials, const FittedModel<Model>& current) {
+    for (Trial& t : trials) {
+      if (!t.fitted || t.standard_errors || !passes_error_tests(t, current)) continue;
+      add_standard_errors(t.fit, t.pinned);
+      t.standard_errors = true;
+      t.step.parameters = t.fit.parameters;
+    }
+  }
   /// Decides a round: which trials are significant, which one is kept (index, or -1).
   int decide(std::vector<Trial>& trials, const FittedModel<Model>& current) const {
     int best = -1;
@@ -940,8 +958,7 @@ class IdentificationLoop {
     for (std::size_t k = 0; k < trials.size(); ++k) {
       const Trial& t = trials[k];
       if (!t.fitted) continue;
-      const double gain = 1.0 - t.step.holdout_score / current.score_holdout();
-      significant[k] = gain > o_.min_holdout_improvement && t.step.delta_bic < 0 && !trial_amplitudes_insignificant(t);
+      significant[k] = passes_error_tests(t, current) && !trial_amplitudes_insignificant(t);
       if (significant[k] && (best < 0 || t.step.delta_bic < trials[std::size_t(best)].step.delta_bic)) best = int(k);
     }
     const int added_beside = best;
