@@ -256,7 +256,7 @@ class TimeIntegrator {
       yd[I_SIN] = z * s;
     }
     /// A harmonic base drive at the reference frequency (a steady state's) re-uses the
-    /// sine and cosine the Fourier sums need: one trigonometric call per evaluation, not two.
+    /// sine the Fourier sums need: one trigonometric call per evaluation, not two.
     double drive_at(double t, double s, double z, double v) const {
       if constexpr (std::is_same_v<typename Osc::excitation_type, HarmonicBase>) {
         const HarmonicBase& e = osc->excitation;
