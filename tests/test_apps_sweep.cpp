@@ -216,6 +216,38 @@ TEST_CASE("nlh-sweep: the bistable harvester of issue 12 by exact time integrati
   WARN("nlh-sweep bistable time:exact: " << r.out);
 }
 
+TEST_CASE("nlh-sweep: a point with no periodic steady state is flagged, the others are kept") {
+  // A twin-well Duffing oscillator: periodic intra-well motion at 0.1 Hz, cross-well motion that
+  // never repeats at 0.2 Hz.
+  const Run r = run("nlh-sweep", "--mass 1 --stiffness -1 --k3 1 --c1 0.25 --Y 0.3 --frequency-hz 0.1:0.2:2 "
+                                 "--method time:exact");
+  INFO(r.err);
+  REQUIRE(r.code == 0);
+  const nlh::Table t = table_of(r.out);
+  REQUIRE(t.rows() == 2);
+  CHECK(t.column("periodic")[0] == 1);
+  CHECK(t.column("stable")[0] == 1);
+  CHECK(t.column("periodic")[1] == 0);
+  CHECK(t.column("stable")[1] == -1);  // no orbit, no Floquet multipliers
+  CHECK(t.column("floquet_max")[1] == -1);
+  CHECK(t.column("Z_m")[1] > 0.3);     // the motion's range crosses both wells (at z = -1 and 1)
+  CHECK(std::abs(t.column("z_mean_m")[1]) < 0.5);
+  CHECK(t.column("P_harvest_W")[1] > 0);
+  CHECK(r.err.find("no periodic steady state at f = 0.2 Hz") != std::string::npos);
+  // The library's default still refuses to call such a motion a steady state.
+  nlh::app::ModelFlags f;
+  f.mass = 1.0, f.stiffness = -1.0, f.k3 = 1.0, f.c1 = 0.25;
+  nlh::SteadyStateOptions o;
+  o.max_periods = 2000;
+  CHECK_THROWS_AS(nlh::steady_state(nlh::app::at(nlh::app::make_oscillator(f), 2 * nlh::pi * 0.2, 0.3), o),
+                  nlh::SteadyStateError);
+  o.unsettled = nlh::SteadyStateOptions::Unsettled::summarise;
+  const nlh::SteadyState s = nlh::steady_state(nlh::app::at(nlh::app::make_oscillator(f), 2 * nlh::pi * 0.2, 0.3), o);
+  CHECK(!s.periodic);
+  CHECK(!s.stability_computed);
+  CHECK(s.periods >= 2000 + o.unsettled_periods);  // plus the shooting trials
+}
+
 TEST_CASE("nlh-sweep and nlh-level: stiffness and frequency flags are checked, errors name the flags") {
   struct Bad {
     std::string app, args, must_contain;

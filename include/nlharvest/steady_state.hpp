@@ -78,11 +78,17 @@ struct SteadyStateOptions {
   /// or the given (z0, v0) at t = 0 (laws' states at rest), e.g. a point of a branch to continue.
   enum class Start { first_harmonic, rest, given } start = Start::first_harmonic;
   double z0 = 0.0, v0 = 0.0;   // m, m/s: the start when start == given
+  /// When the motion has not repeated after max_periods: throw SteadyStateError, or return the
+  /// motion's summary over its last `unsettled_periods` periods with `periodic = false` (a sweep
+  /// through a sub-harmonic or chaotic band keeps its other points).
+  enum class Unsettled { throw_error, summarise } unsettled = Unsettled::throw_error;
+  int unsettled_periods = 64;
   void validate() const {
     integration.validate();
     require_positive("settle_tol", settle_tol);
     if (max_periods < 2) throw InvalidParameter("parameter 'max_periods' must be >= 2");
     if (average_periods < 1) throw InvalidParameter("parameter 'average_periods' must be >= 1");
+    if (unsettled_periods < 1) throw InvalidParameter("parameter 'unsettled_periods' must be >= 1");
     if (shooting_after < 0) throw InvalidParameter("parameter 'shooting_after' must be >= 0");
     require_positive("stability_tol", stability_tol);
     require_finite("z0", z0);
@@ -107,6 +113,8 @@ struct SteadyState {
   bool stable = false;          // max |Floquet multiplier| < 1 + stability_tol (when computed)
   double floquet_max = 0.0;     // max |mu| (0 when not computed)
   std::vector<std::complex<double>> floquet_multipliers;  // eigenvalues of the monodromy matrix
+  bool periodic = true;         // false: no periodic steady state within max_periods; the measures
+                                // then summarise the last unsettled_periods periods (no stability)
   bool restarted_without_shooting = false;  // shooting found an unstable orbit; integrated on without it
   std::string integrator;       // which time integrator ran (TimeIntegrator::integrator_name())
   bool moving() const { return Z > 0.0; }
@@ -143,13 +151,13 @@ class SteadyStateSolver {
     integrator_.set_reference_frequency(w_);
     const Boundary start = start_state(osc);
     SteadyState out = settle(start, options_.shooting_after);
-    if (options_.floquet) floquet(out);
-    if (options_.floquet && !out.stable && options_.attractor_only && shots_ > 0) {
+    if (options_.floquet && out.periodic) floquet(out);
+    if (options_.floquet && out.periodic && !out.stable && options_.attractor_only && shots_ > 0) {
       const int periods = out.periods;
       out = settle(start, 0);  // the attractor plain integration reaches from the same start
       out.periods += periods;
       out.restarted_without_shooting = true;
-      floquet(out);
+      if (out.periodic) floquet(out);
     }
     out.rhs_evaluations = integrator_.rhs_evaluations();
     out.integrator = integrator_.integrator_name();
@@ -233,6 +241,7 @@ class SteadyStateSolver {
         plain = shooting_after - 1;  // shoot again after one period if still not settled
       }
     }
+    if (options_.unsettled == SteadyStateOptions::Unsettled::summarise) return summarise_unsettled(out, t0, T);
     throw SteadyStateError("no periodic steady state after " + std::to_string(options_.max_periods) +
                            " periods at omega = " + std::to_string(w) + " rad/s, Y = " +
                            std::to_string(osc_->excitation.Y) +
@@ -309,14 +318,29 @@ class SteadyStateSolver {
     return next;
   }
 
+  /// The measures of a motion that never repeated, over its next `unsettled_periods` periods.
+  SteadyState summarise_unsettled(SteadyState out, double t0, double T) {
+    const State start = integrator_.state();
+    const double stuck_before = integrator_.stuck_time();
+    begin_period(start[Z_]);
+    const State end = integrator_.advance_to(t0 + T);
+    note(end[Z_]);
+    ++out.periods;
+    out.periodic = false;
+    return finish(out, start, end, t0 + T, T, stuck_before, osc_->excitation.phi, options_.unsettled_periods);
+  }
+
   SteadyState finish(SteadyState out, const State& start, const State& end, double t0, double T,
                      double stuck_before, double phi) {
-    // One settled period is in hand; average over more if asked.
+    return finish(out, start, end, t0, T, stuck_before, phi, options_.average_periods);
+  }
+  /// One period (start -> end, ending at t0) is in hand; averages over K periods in all.
+  SteadyState finish(SteadyState out, const State& start, const State& end, double t0, double T,
+                     double stuck_before, double phi, int K) {
     State s = start, e = end;
     const std::array<double, 3> e_states_start = osc_->state_energy(start.data() + LAW_STATES);
     double zmin = z_min_, zmax = z_max_;
     double stuck0 = stuck_before;
-    const int K = options_.average_periods;
     for (int k = 1; k < K; ++k) {
       begin_period(integrator_.state()[Z_]);
       e = integrator_.advance_to(t0 + k * T);

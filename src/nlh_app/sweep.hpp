@@ -253,6 +253,8 @@ struct SweepPoint {
   int moving = 0;             // 1 if the mass moves
   int stable = -1;            // 1 stable, 0 unstable (Floquet), -1 not determined (first-harmonic HB, k > 0)
   double floquet_max = -1;    // max |Floquet multiplier|, -1 when not determined
+  int periodic = 1;           // 0: time integration found no periodic steady state; the row then
+                              // summarises the last periods of the motion (sub-harmonic, chaotic, ...)
   int periods = 0;            // periods integrated (time integration)
   int solution = 1;           // which of the HB solutions found at this (w, Y), from 1 (time integration: 1)
 };
@@ -368,6 +370,7 @@ class TimeSweepWorker {
     set_orbit_measures(p, s);
     p.moving = s.moving();
     if (s.stability_computed) p.floquet_max = s.floquet_max;
+    p.periodic = int(s.periodic);
     p.periods = s.periods;
     return p;
   }
@@ -378,6 +381,7 @@ class TimeSweepWorker {
     o.integration.rtol = acc.rtol;
     o.settle_tol = acc.settle_tol;
     o.integration.friction = method.friction;
+    o.unsettled = SteadyStateOptions::Unsettled::summarise;  // one such point must not cost the others
     // With no friction force (fs = 0, other set-valued laws off) the friction laws are
     // present in the type but exert no force: a stick limit of zero is a zero slip force
     // for every set-valued law of the list. Their tanh form is then exactly zero, so
@@ -415,7 +419,14 @@ std::vector<SweepPoint> run_sweep(const Osc& base, const std::vector<std::pair<d
         },
         label);
   }
-  for (SweepPoint& p : out) p.Omega = wn > 0 ? p.w / wn : 0.0;
+  for (SweepPoint& p : out) {
+    p.Omega = wn > 0 ? p.w / wn : 0.0;
+    if (!p.periodic)
+      std::fprintf(stderr,
+                   "%s: no periodic steady state at f = %.6g Hz, Y = %.6g m after %d periods (sub-harmonic, "
+                   "quasi-periodic or chaotic motion?): its row has periodic = 0 and summarises the last periods\n",
+                   label, p.w / (2 * pi), p.Y, p.periods);
+  }
   return out;
 }
 
@@ -442,14 +453,14 @@ std::vector<SweepPoint> run_branch_sweep(const Osc& base, const std::vector<std:
 inline std::vector<std::string> sweep_columns(bool with_Omega) {
   std::vector<std::string> c = {"f_hz",       "omega_rad_s", "Y_m",      "Z_m",         "Z_over_Y",
                                 "P_harvest_W", "P_loss_W",   "Z1_m",     "z_mean_m",    "stick_fraction",
-                                "moving",      "stable",     "floquet_max", "periods",  "solution"};
+                                "moving",      "stable",     "floquet_max", "periodic", "periods",  "solution"};
   if (with_Omega) c.insert(c.begin(), "Omega");
   return c;
 }
 inline std::vector<double> sweep_row(const SweepPoint& p, bool with_Omega) {
   std::vector<double> row{p.w / (2 * pi), p.w, p.Y, p.Z, p.Y > 0 ? p.Z / p.Y : 0.0, p.P_harvest, p.P_loss, p.Z1,
                           p.z_mean, p.stick_fraction, double(p.moving), double(p.stable), p.floquet_max,
-                          double(p.periods), double(p.solution)};
+                          double(p.periodic), double(p.periods), double(p.solution)};
   if (with_Omega) row.insert(row.begin(), p.Omega);
   for (std::size_t i = 0; i < row.size(); ++i)  // never write inf/NaN as a result
     if (!std::isfinite(row[i])) {
