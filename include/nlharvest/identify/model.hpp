@@ -127,6 +127,33 @@ struct ModelParameter {
 };
 
 namespace detail {
+/// One implicit substep of a law's states: s1 = s + h ((1 - theta) f0 + theta f(z1, v1, s1)), by Newton
+/// from s1 = s, where f1 and J are the rate and its Jacobian. The Jacobian stays frozen while the
+/// iterations contract fast and is refreshed when they do not: a law's Jacobian can cost several
+/// times its rate (a Stribeck curve's exponentials), and a frozen one converges to the same states.
+template <class Rate, class Vec, class Mat>
+Vec implicit_substep(const Rate& rate, double z1, double v1, const Vec& s, const Vec& f0, double h, double theta,
+                     Vec f1, Mat J) {
+  const Mat I = Mat::Identity();
+  Eigen::PartialPivLU<Mat> lu(I - theta * h * J);
+  Vec s1 = s;
+  double last = std::numeric_limits<double>::infinity();
+  bool refresh = false;
+  for (int it = 0; it < 24; ++it) {
+    if (it > 0) {
+      rate(z1, v1, s1, f1, refresh ? &J : nullptr);
+      if (refresh) lu.compute(I - theta * h * J);
+    }
+    const Vec step = lu.solve(s1 - s - h * ((1.0 - theta) * f0 + theta * f1));
+    s1 -= step;
+    const double size = step.cwiseAbs().maxCoeff();
+    if (size <= 1e-14 * (s1.cwiseAbs().maxCoeff() + 1e-300)) break;
+    refresh = size > 0.25 * last;
+    last = size;
+  }
+  return s1;
+}
+
 /// Adds to F the force of a law with internal states along a sampled motion (z_k, v_k at t_k,
 /// z and v linear in between), its states integrated from rest at the first sample: inverse
 /// dynamics of friction with memory needs the state history, not the steady-sliding force.
@@ -139,7 +166,6 @@ void add_force_along(const L& law, const std::vector<double>& t, const std::vect
   using Vec = Eigen::Matrix<double, n, 1>;
   using Mat = Eigen::Matrix<double, n, n>;
   Vec s, ds, dz_, dv_;
-  Mat J;
   double d_ds[n * n];
   const auto rate = [&](double zz, double vv, const Vec& x, Vec& f, Mat* jac) {
     law.state_derivative(zz, vv, x.data(), f.data());
@@ -150,7 +176,7 @@ void add_force_along(const L& law, const std::vector<double>& t, const std::vect
   law.rest_state(s.data());
   if (!t.empty()) F[0] += law.force(z[0], v[0], s.data());
   Vec rate_start;   // the rate at the interval's start (the first substep's f0)
-  Mat J_end;        // the Jacobian at its end, at the states at its start
+  Mat J, J_end;     // the Jacobian at the interval's start and end, at the states at its start
   for (std::size_t k = 1; k < t.size(); ++k) {
     const double span = t[k] - t[k - 1];
     // the states' rate (the Jacobian's largest entry) at both ends of the interval
@@ -163,20 +189,13 @@ void add_force_along(const L& law, const std::vector<double>& t, const std::vect
     for (int q = 0; q < steps; ++q) {
       const double a0 = double(q) / steps, a1 = double(q + 1) / steps;
       const double z1 = z[k - 1] + a1 * (z[k] - z[k - 1]), v1 = v[k - 1] + a1 * (v[k] - v[k - 1]);
-      Vec f0;
+      Vec f0, f1;
       if (q == 0) f0 = rate_start;   // the same point as the stiffness estimate's first
       else rate(z[k - 1] + a0 * (z[k] - z[k - 1]), v[k - 1] + a0 * (v[k] - v[k - 1]), s, f0, nullptr);
-      Vec s1 = s, f1;
-      for (int it = 0; it < 12; ++it) {   // Newton on s1 - s - h ((1 - theta) f0 + theta f1) = 0
-        // a single substep starts Newton where the stiffness estimate's second point was
-        if (it == 0 && steps == 1 && z1 == z[k] && v1 == v[k]) f1 = ds, J = J_end;
-        else rate(z1, v1, s1, f1, &J);
-        const Vec g = s1 - s - h * ((1.0 - theta) * f0 + theta * f1);
-        const Vec step = (Mat::Identity() - theta * h * J).partialPivLu().solve(g);
-        s1 -= step;
-        if (step.cwiseAbs().maxCoeff() <= 1e-14 * (s1.cwiseAbs().maxCoeff() + 1e-300)) break;
-      }
-      s = s1;
+      // a single substep starts Newton where the stiffness estimate's second point was
+      if (steps == 1 && z1 == z[k] && v1 == v[k]) f1 = ds, J = J_end;
+      else rate(z1, v1, s, f1, &J);
+      s = implicit_substep(rate, z1, v1, s, f0, h, theta, f1, J);
     }
     F[k] += law.force(z[k], v[k], s.data());
   }
