@@ -3,19 +3,48 @@
 // so parameters of very different magnitudes (kg, N s/m, N/m^3) need no manual
 // scaling. Bounds are kept by projection. Residual and Jacobian are callbacks
 // so the same code serves the cheap equation error and the simulation-based
-// output error.
+// output error; independent fits (starts, simulations) run side by side on threads.
 #pragma once
 #include <Eigen/Dense>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <exception>
 #include <functional>
 #include <limits>
+#include <mutex>
+#include <thread>
 #include <vector>
 
 #include "../force_law.hpp"
 
 namespace nlh {
+
+/// f(i) for i in [0, n) on `threads` threads; the first exception is rethrown.
+template <class F>
+void parallel_for(std::size_t n, unsigned threads, F&& f) {
+  std::atomic<std::size_t> next{0};
+  std::exception_ptr error;
+  std::mutex mutex;
+  auto worker = [&] {
+    for (std::size_t i; (i = next++) < n;) {
+      try {
+        f(i);
+      } catch (...) {
+        std::lock_guard<std::mutex> lock(mutex);
+        if (!error) error = std::current_exception();
+        next = n;
+      }
+    }
+  };
+  threads = std::max(1u, std::min<unsigned>(threads, unsigned(std::max<std::size_t>(1, n))));
+  std::vector<std::thread> pool;
+  for (unsigned t = 1; t < threads; ++t) pool.emplace_back(worker);
+  worker();
+  for (auto& t : pool) t.join();
+  if (error) std::rethrow_exception(error);
+}
 
 struct LmOptions {
   int max_iterations = 40;

@@ -14,12 +14,8 @@
 #include <Eigen/Dense>
 
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <cstdint>
-#include <exception>
-#include <mutex>
-#include <thread>
 #include <vector>
 
 #include "../integrate.hpp"
@@ -29,31 +25,6 @@
 #include "model.hpp"
 
 namespace nlh {
-
-/// f(i) for i in [0, n) on `threads` threads; the first exception is rethrown.
-template <class F>
-void parallel_for(std::size_t n, unsigned threads, F&& f) {
-  std::atomic<std::size_t> next{0};
-  std::exception_ptr error;
-  std::mutex mutex;
-  auto worker = [&] {
-    for (std::size_t i; (i = next++) < n;) {
-      try {
-        f(i);
-      } catch (...) {
-        std::lock_guard<std::mutex> lock(mutex);
-        if (!error) error = std::current_exception();
-        next = n;
-      }
-    }
-  };
-  threads = std::max(1u, std::min<unsigned>(threads, unsigned(std::max<std::size_t>(1, n))));
-  std::vector<std::thread> pool;
-  for (unsigned t = 1; t < threads; ++t) pool.emplace_back(worker);
-  worker();
-  for (auto& t : pool) t.join();
-  if (error) std::rethrow_exception(error);
-}
 
 struct OutputErrorOptions {
   // integrator tolerance while fitting (relative to the record's scales): with Adams,
