@@ -10,7 +10,7 @@ namespace nlh {
 template Identification<DefaultModel<>> identify<DefaultModel<>>(const DataSet&, const IdentifyOptions&);
 template EquationErrorFit fit_equation_error<DefaultModel<>>(DefaultModel<>&, const DataSet&, const EquationErrorData&,
                                                              const std::vector<std::size_t>&,
-                                                             const std::vector<std::size_t>&);
+                                                             const std::vector<std::size_t>&, unsigned);
 template ResidualSurface residual_surface<DefaultModel<>>(const DefaultModel<>&, const DataSet&,
                                                           const EquationErrorData&, const ResidualSurfaceOptions&);
 template Evaluation evaluate<DefaultModel<>>(const DefaultModel<>&, const DataSet&, unsigned, double, Multistep);

@@ -17,7 +17,7 @@ extern template Identification<DefaultModel<>> identify<DefaultModel<>>(const Da
 extern template EquationErrorFit fit_equation_error<DefaultModel<>>(DefaultModel<>&, const DataSet&,
                                                                     const EquationErrorData&,
                                                                     const std::vector<std::size_t>&,
-                                                                    const std::vector<std::size_t>&);
+                                                                    const std::vector<std::size_t>&, unsigned);
 extern template ResidualSurface residual_surface<DefaultModel<>>(const DefaultModel<>&, const DataSet&,
                                                                  const EquationErrorData&,
                                                                  const ResidualSurfaceOptions&);

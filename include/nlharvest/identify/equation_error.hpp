@@ -235,29 +235,27 @@ inline std::vector<double> shape_grid(const EquationErrorData& data) {
   return out;
 }
 
-/// Fits the free parameters of `model` by equation error, in place. The shape
-/// parameters listed in `multistart` are tried from every data-scaled start
-/// (a grid over all of them, at most 36 combinations); the best fit is kept.
-/// A grid over two or more shapes is screened first: every start gets a few
-/// iterations and only the best three are fitted to convergence (a law with
-/// internal states is integrated along the records at every evaluation).
+namespace detail {
+/// Levenberg-Marquardt on an equation-error problem from its base model (iterations 0: the default).
 template <class Model>
-EquationErrorFit fit_equation_error(Model& model, const DataSet& d, const EquationErrorData& data,
-                                    const std::vector<std::size_t>& pinned = {},
-                                    const std::vector<std::size_t>& multistart = {}) {
-  EquationErrorProblem<Model> prob{model, &data, free_parameters(model, pinned), model.parameters()};
-  EquationErrorFit best;
-  best.free = prob.free;
+LmResult equation_error_lm(const EquationErrorProblem<Model>& prob, int iterations) {
   std::vector<Bound> bounds;
   for (std::size_t j : prob.free) bounds.push_back(prob.info[j].bound);
-  {
-    Eigen::VectorXd r;
-    prob.residual(prob.start(), r);
-    best.cost_before = r.squaredNorm();
-  }
+  LmOptions o;
+  if (iterations > 0) o.max_iterations = iterations;
+  return levenberg_marquardt(
+      prob.start(), bounds, [&](const Eigen::VectorXd& q, Eigen::VectorXd& r) { prob.residual(q, r); },
+      [&](const Eigen::VectorXd& q, const Eigen::VectorXd& r, Eigen::MatrixXd& J) { prob.jacobian(q, r, J); }, o);
+}
+
+/// The model at every combination of the data-scaled starts of the shape parameters `shapes`
+/// (at most 36 combinations; the model itself when there are none).
+template <class Model>
+std::vector<Model> shape_start_models(const Model& model, const DataSet& d, const EquationErrorData& data,
+                                      const std::vector<std::size_t>& shapes) {
   std::vector<std::vector<double>> grid{{}};
   const auto starts = shape_starts(d, data);
-  for (std::size_t k = 0; k < multistart.size(); ++k) {
+  for (std::size_t k = 0; k < shapes.size(); ++k) {
     std::vector<std::vector<double>> next;
     for (const auto& g : grid)
       for (double s : starts) {
@@ -268,43 +266,75 @@ EquationErrorFit fit_equation_error(Model& model, const DataSet& d, const Equati
     grid = next;
     if (grid.size() > 36) grid.resize(36);
   }
-  best.cost = std::numeric_limits<double>::infinity();
-  Model best_model = model;
-  auto lm = [&](const Eigen::VectorXd& q0, int iterations) {
-    LmOptions o;
-    if (iterations > 0) o.max_iterations = iterations;
-    return levenberg_marquardt(
-        q0, bounds, [&](const Eigen::VectorXd& q, Eigen::VectorXd& r) { prob.residual(q, r); },
-        [&](const Eigen::VectorXd& q, const Eigen::VectorXd& r, Eigen::MatrixXd& J) { prob.jacobian(q, r, J); }, o);
-  };
-  std::vector<Model> models;   // the starts (screened when the grid spans two or more shapes)
+  const auto info = model.parameters();
+  std::vector<Model> out;
   for (const auto& g : grid) {
     Model start = model;
-    for (std::size_t k = 0; k < g.size(); ++k) start.set_value(prob.info[multistart[k]].name, g[k]);
-    models.push_back(start);
+    for (std::size_t k = 0; k < g.size(); ++k) start.set_value(info[shapes[k]].name, g[k]);
+    out.push_back(start);
   }
-  if (multistart.size() >= 2) {
-    std::vector<std::pair<double, Model>> screened;
-    for (const Model& start : models) {
-      prob.base = start;
-      const LmResult f = lm(prob.start(), 4);
-      screened.emplace_back(std::isfinite(f.cost) ? f.cost : std::numeric_limits<double>::infinity(), prob.with(f.p));
-    }
-    std::stable_sort(screened.begin(), screened.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
-    models.clear();
-    for (std::size_t k = 0; k < screened.size() && k < 3; ++k) models.push_back(screened[k].second);
+  return out;
+}
+
+/// The `keep` best starts, each screened at its grid point: its shapes held, one Levenberg-Marquardt
+/// step in the other free parameters. Where those enter linearly (amplitudes) the step is the
+/// least-squares solve of variable projection, one equation error per parameter; iterating in the
+/// shapes too costs several times that for a law with internal states, integrated along the
+/// records at every evaluation. The starts side by side on the threads; their order decides ties.
+template <class Model>
+std::vector<Model> screened_starts(const std::vector<Model>& starts, const EquationErrorData& data,
+                                   const std::vector<std::size_t>& pinned, const std::vector<std::size_t>& shapes,
+                                   std::size_t keep, unsigned threads) {
+  std::vector<std::size_t> held = pinned;
+  held.insert(held.end(), shapes.begin(), shapes.end());
+  std::vector<std::pair<double, Model>> screened(starts.size());
+  parallel_for(starts.size(), threads, [&](std::size_t k) {
+    const EquationErrorProblem<Model> prob{starts[k], &data, free_parameters(starts[k], held), starts[k].parameters()};
+    const LmResult f = equation_error_lm(prob, 1);
+    screened[k] = {std::isfinite(f.cost) ? f.cost : std::numeric_limits<double>::infinity(), prob.with(f.p)};
+  });
+  std::stable_sort(screened.begin(), screened.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  std::vector<Model> out;
+  for (std::size_t k = 0; k < screened.size() && k < keep; ++k) out.push_back(screened[k].second);
+  return out;
+}
+}  // namespace detail
+
+/// Fits the free parameters of `model` by equation error, in place. The shape
+/// parameters listed in `multistart` are tried from every data-scaled start
+/// (a grid over all of them, at most 36 combinations); the best fit is kept.
+/// The grid is screened first (detail::screened_starts) and only its best two starts
+/// are fitted to convergence. The starts run side by side on `threads`; the result
+/// does not depend on their number.
+template <class Model>
+EquationErrorFit fit_equation_error(Model& model, const DataSet& d, const EquationErrorData& data,
+                                    const std::vector<std::size_t>& pinned = {},
+                                    const std::vector<std::size_t>& multistart = {}, unsigned threads = 1) {
+  const EquationErrorProblem<Model> prob{model, &data, free_parameters(model, pinned), model.parameters()};
+  EquationErrorFit best;
+  best.free = prob.free;
+  {
+    Eigen::VectorXd r;
+    prob.residual(prob.start(), r);
+    best.cost_before = r.squaredNorm();
   }
-  for (const Model& start : models) {
-    prob.base = start;
-    const LmResult fit = lm(prob.start(), 0);
-    if (fit.cost < best.cost) {
-      best.cost = fit.cost;
-      best.J = fit.J;
-      best_model = prob.with(fit.p);
-      if (best.J.size() == 0) prob.jacobian(fit.p, fit.r, best.J);
-    }
-  }
-  model = best_model;
+  std::vector<Model> starts = detail::shape_start_models(model, d, data, multistart);
+  if (starts.size() > 2) starts = detail::screened_starts(starts, data, pinned, multistart, 2, threads);
+  std::vector<EquationErrorProblem<Model>> problems(starts.size(), prob);
+  std::vector<LmResult> fits(starts.size());
+  parallel_for(starts.size(), threads, [&](std::size_t k) {
+    problems[k].base = starts[k];
+    fits[k] = detail::equation_error_lm(problems[k], 0);
+  });
+  best.cost = std::numeric_limits<double>::infinity();
+  std::size_t winner = starts.size();
+  for (std::size_t k = 0; k < starts.size(); ++k)
+    if (fits[k].cost < best.cost) best.cost = fits[k].cost, winner = k;
+  if (winner == starts.size()) return best;
+  const LmResult& fit = fits[winner];
+  best.J = fit.J;
+  if (best.J.size() == 0) problems[winner].jacobian(fit.p, fit.r, best.J);
+  model = problems[winner].with(fit.p);
   return best;
 }
 

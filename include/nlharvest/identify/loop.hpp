@@ -540,7 +540,7 @@ class IdentificationLoop {
     for (std::size_t i : start_) for (std::size_t j : shape_params(s0, i)) shapes.push_back(j);
     std::vector<std::pair<std::string, Model>> out;
     Model ee = s0;
-    fit_equation_error(ee, d_, ee_, pinned_, shapes);
+    fit_equation_error(ee, d_, ee_, pinned_, shapes, o_.output_error.threads);
     out.emplace_back("equation error", ee);
     const LinearStart frf = linear_frf_fit(d_, d_.train);   // whole records: more steady-state cycles
     if (frf.ok) {
@@ -553,7 +553,7 @@ class IdentificationLoop {
     if (lin.ok) {
       std::vector<std::size_t> held;
       Model m = with_linear(s0, lin, held);
-      fit_equation_error(m, d_, ee_, held, shapes);
+      fit_equation_error(m, d_, ee_, held, shapes, o_.output_error.threads);
       out.emplace_back("linear ARX", m);
     } else {
       out_.notes.push_back("no linear ARX start: " + lin.failure);
@@ -561,7 +561,7 @@ class IdentificationLoop {
     if (d_.drive == Drive::base_acceleration && d_.mass_known) {
       Model m = s0;
       m.M = d_.m;
-      fit_equation_error(m, d_, ee_, {0}, shapes);
+      fit_equation_error(m, d_, ee_, {0}, shapes, o_.output_error.threads);
       out.emplace_back("mass prior M = m", m);
     }
     return out;
@@ -702,6 +702,7 @@ class IdentificationLoop {
     parallel_for(fresh.size(), threads, [&](std::size_t i) {
       const std::size_t k = fresh[i];
       results[k] = try_candidate(round, todo[k], current, base, base_fit.cost, screen_base, inner);
+      say("round " + std::to_string(round) + ": " + law_name(todo[k]) + " done");
     });
     for (std::size_t k : fresh) trial_cache_[trial_key(todo[k], current)] = results[k];
     std::vector<Trial> trials;
@@ -761,7 +762,7 @@ class IdentificationLoop {
     for (std::size_t j : collinear(m, c)) add.pinned.push_back(j);
     const auto shapes = shape_params(m, c);
     Model ee_best = m;
-    const EquationErrorFit f = fit_equation_error(ee_best, d_, ee_, add.pinned, shapes);
+    const EquationErrorFit f = fit_equation_error(ee_best, d_, ee_, add.pinned, shapes, threads);
     add.step.equation_error_reduction_percent = base_cost > 0 ? 100 * (1.0 - f.cost / base_cost) : 0.0;
     add.step.residual_correlation = detail::correlation(force_residual(current.model, ee_), law_force_column(ee_best, c, ee_));
     const auto starts = candidate_starts(c, current.model, m, ee_best, add.pinned, shapes, threads);
@@ -835,7 +836,7 @@ class IdentificationLoop {
     for (std::size_t j : collinear(m, c)) rep.pinned.push_back(j);
     const auto shapes = shape_params(m, c);
     Model ee_best = m;
-    fit_equation_error(ee_best, d_, ee_, rep.pinned, shapes);
+    fit_equation_error(ee_best, d_, ee_, rep.pinned, shapes, threads);
     auto starts = candidate_starts(c, now, m, ee_best, rep.pinned, shapes, threads);
     if (add.fitted) starts.push_back({from_add, 2, 0, output_error_cost(from_add, d_, screen_segments_, short_options(1, threads))});
     std::stable_sort(starts.begin(), starts.end(), [](const CandidateStart& a, const CandidateStart& b) { return a.cost < b.cost; });
@@ -876,14 +877,17 @@ class IdentificationLoop {
     auto shape_of = [&](const Model& x) { return shapes.size() == 1 ? x.values()[shapes[0]] : 0.0; };
     std::vector<CandidateStart> starts{{with_candidate(ee_best), 0, shape_of(ee_best), 0}, {ee_best, 1, shape_of(ee_best), 0}};
     if (shapes.size() == 1) {
-      for (double g : shape_grid(ee_)) {
-        Model mg = m;
-        mg.set_value(info[shapes[0]].name, g);
-        std::vector<std::size_t> pin_g = pin;
-        pin_g.push_back(shapes[0]);
-        fit_equation_error(mg, d_, ee_, pin_g);
-        starts.push_back({with_candidate(mg), 0, g, 0});
-        starts.push_back({mg, 1, g, 0});
+      const std::vector<double> grid = shape_grid(ee_);
+      std::vector<Model> at(grid.size(), m);   // the grid's fits side by side on the threads
+      std::vector<std::size_t> pin_g = pin;
+      pin_g.push_back(shapes[0]);
+      parallel_for(grid.size(), threads, [&](std::size_t k) {
+        at[k].set_value(info[shapes[0]].name, grid[k]);
+        fit_equation_error(at[k], d_, ee_, pin_g);
+      });
+      for (std::size_t k = 0; k < grid.size(); ++k) {
+        starts.push_back({with_candidate(at[k]), 0, grid[k], 0});
+        starts.push_back({at[k], 1, grid[k], 0});
       }
     }
     probe_invisible_amplitudes(c, current, m, pin, shapes, starts, threads);
