@@ -128,21 +128,20 @@ struct ModelParameter {
 
 namespace detail {
 /// One implicit substep of a law's states: s1 = s + h ((1 - theta) f0 + theta f(z1, v1, s1)), by Newton
-/// from s1 = s, where f1 and J are the rate and its Jacobian. The Jacobian stays frozen while the
-/// iterations contract fast and is refreshed when they do not: a law's Jacobian can cost several
-/// times its rate (a Stribeck curve's exponentials), and a frozen one converges to the same states.
+/// from s1 = s, where f1 is the rate. The iteration matrix (J and lu, the factors of I - theta h J) is
+/// kept across substeps and refreshed at the current iterate only when an iteration does not contract
+/// by 4x: a law's Jacobian can cost several times its rate (a Stribeck curve's exponentials), and an
+/// older one converges to the same states.
 template <class Rate, class Vec, class Mat>
 Vec implicit_substep(const Rate& rate, double z1, double v1, const Vec& s, const Vec& f0, double h, double theta,
-                     Vec f1, Mat J) {
-  const Mat I = Mat::Identity();
-  Eigen::PartialPivLU<Mat> lu(I - theta * h * J);
+                     Vec f1, Mat& J, Eigen::PartialPivLU<Mat>& lu) {
   Vec s1 = s;
   double last = std::numeric_limits<double>::infinity();
   bool refresh = false;
   for (int it = 0; it < 24; ++it) {
     if (it > 0) {
       rate(z1, v1, s1, f1, refresh ? &J : nullptr);
-      if (refresh) lu.compute(I - theta * h * J);
+      if (refresh) lu.compute(Mat::Identity() - theta * h * J);
     }
     const Vec step = lu.solve(s1 - s - h * ((1.0 - theta) * f0 + theta * f1));
     s1 -= step;
@@ -177,6 +176,7 @@ void add_force_along(const L& law, const std::vector<double>& t, const std::vect
   if (!t.empty()) F[0] += law.force(z[0], v[0], s.data());
   Vec rate_start;   // the rate at the interval's start (the first substep's f0)
   Mat J, J_end;     // the Jacobian at the interval's start and end, at the states at its start
+  Eigen::PartialPivLU<Mat> lu;
   for (std::size_t k = 1; k < t.size(); ++k) {
     const double span = t[k] - t[k - 1];
     // the states' rate (the Jacobian's largest entry) at both ends of the interval
@@ -186,16 +186,17 @@ void add_force_along(const L& law, const std::vector<double>& t, const std::vect
     stiff = span * std::max(stiff, J_end.cwiseAbs().maxCoeff());
     const int steps = int(std::clamp(std::ceil(stiff / 0.5), 1.0, 64.0));
     const double h = span / steps, theta = stiff / steps <= 1.0 ? 0.5 : 1.0;
+    J = J_end;   // Newton's matrix starts where the stiffness estimate's second point was
+    lu.compute(Mat::Identity() - theta * h * J);
     for (int q = 0; q < steps; ++q) {
       const double a0 = double(q) / steps, a1 = double(q + 1) / steps;
       const double z1 = z[k - 1] + a1 * (z[k] - z[k - 1]), v1 = v[k - 1] + a1 * (v[k] - v[k - 1]);
-      Vec f0, f1;
+      Vec f0 = Vec::Zero(), f1;
       if (q == 0) f0 = rate_start;   // the same point as the stiffness estimate's first
-      else rate(z[k - 1] + a0 * (z[k] - z[k - 1]), v[k - 1] + a0 * (v[k] - v[k - 1]), s, f0, nullptr);
-      // a single substep starts Newton where the stiffness estimate's second point was
-      if (steps == 1 && z1 == z[k] && v1 == v[k]) f1 = ds, J = J_end;
-      else rate(z1, v1, s, f1, &J);
-      s = implicit_substep(rate, z1, v1, s, f0, h, theta, f1, J);
+      else if (theta < 1.0) rate(z[k - 1] + a0 * (z[k] - z[k - 1]), v[k - 1] + a0 * (v[k] - v[k - 1]), s, f0, nullptr);
+      if (steps == 1 && z1 == z[k] && v1 == v[k]) f1 = ds;
+      else rate(z1, v1, s, f1, nullptr);
+      s = implicit_substep(rate, z1, v1, s, f0, h, theta, f1, J, lu);
     }
     F[k] += law.force(z[k], v[k], s.data());
   }
