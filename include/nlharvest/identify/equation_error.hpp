@@ -12,8 +12,11 @@
 #include <array>
 #include <cmath>
 #include <complex>
+#include <cstdint>
+#include <deque>
 #include <functional>
 #include <map>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -22,6 +25,49 @@
 #include "model.hpp"
 
 namespace nlh {
+
+namespace detail {
+/// Force columns of laws with internal states by key (the data and the law's parameter values, see
+/// law_force_column): each is an integration along the records, and the fits meet the same values
+/// again (a candidate's add and replace trials screen the same grid from the same amplitudes). A
+/// column is a deterministic function of its key, so a hit changes no result. At most `budget`
+/// numbers are held, the oldest dropped first; a copy starts empty; safe on several threads.
+class ColumnCache {
+ public:
+  ColumnCache() = default;
+  ColumnCache(const ColumnCache&) {}
+  ColumnCache& operator=(const ColumnCache&) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    columns_.clear(), order_.clear(), held_ = 0;
+    return *this;
+  }
+  bool find(const std::string& key, Eigen::VectorXd& column) const {
+    std::lock_guard<std::mutex> lock(mutex_);
+    const auto hit = columns_.find(key);
+    if (hit == columns_.end()) return false;
+    column = hit->second;
+    return true;
+  }
+  void store(const std::string& key, const Eigen::VectorXd& column) const {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (std::size_t(column.size()) > budget || !columns_.emplace(key, column).second) return;
+    order_.push_back(key);
+    held_ += std::size_t(column.size());
+    while (held_ > budget) {
+      held_ -= std::size_t(columns_.at(order_.front()).size());
+      columns_.erase(order_.front());
+      order_.pop_front();
+    }
+  }
+
+ private:
+  static constexpr std::size_t budget = std::size_t(1) << 23;   // numbers (64 MB)
+  mutable std::mutex mutex_;
+  mutable std::map<std::string, Eigen::VectorXd> columns_;
+  mutable std::deque<std::string> order_;
+  mutable std::size_t held_ = 0;
+};
+}  // namespace detail
 
 /// Samples used by the equation error: a decimated subset of segments, edges skipped.
 struct EquationErrorData {
@@ -38,6 +84,7 @@ struct EquationErrorData {
   };
   std::vector<Sample> samples;
   std::vector<Track> tracks;
+  detail::ColumnCache state_columns;   // the laws with internal states' columns (law_force_column)
 };
 
 /// Drive force at sample i of record r: -m a_base (base-driven) or the force (force-driven), filtered.
@@ -89,6 +136,29 @@ inline EquationErrorData equation_error_data(const DataSet& d, const std::vector
   return out;
 }
 
+namespace detail {
+/// What a column of law `law` depends on, bit for bit: the samples and tracks of `data` (hashed),
+/// whether the law is active, and its parameter values.
+template <class Model>
+std::string state_column_key(const Model& model, std::size_t law, const EquationErrorData& data) {
+  std::uint64_t hash = 1469598103934665603ull;   // FNV-1a
+  const auto mix = [&](const void* p, std::size_t n) {
+    for (std::size_t i = 0; i < n; ++i) hash = (hash ^ static_cast<const unsigned char*>(p)[i]) * 1099511628211ull;
+  };
+  for (const auto& s : data.samples) mix(&s.track, sizeof s.track), mix(&s.index, sizeof s.index);
+  for (const auto& tr : data.tracks)
+    for (const std::vector<double>* x : {&tr.t, &tr.z, &tr.v}) mix(x->data(), x->size() * sizeof(double));
+  std::vector<double> key{double(law), double(data.samples.size()), model.active(law) ? 1.0 : 0.0};
+  const auto info = model.parameters();
+  const auto p = model.values();
+  for (std::size_t j = 0; j < info.size(); ++j)
+    if (info[j].law == int(law)) key.push_back(p[j]);
+  std::string out(reinterpret_cast<const char*>(&hash), sizeof hash);
+  out.append(reinterpret_cast<const char*>(key.data()), key.size() * sizeof(double));
+  return out;
+}
+}  // namespace detail
+
 /// Force of law `law` at every sample (0 when inactive). A law with internal states has them
 /// integrated along each record's filtered motion from its start (IdentifiedModel::law_force_along),
 /// so its force is the one the measured history gives, not the steady-sliding value.
@@ -100,6 +170,8 @@ Eigen::VectorXd law_force_column(const Model& model, std::size_t law, const Equa
       f[Eigen::Index(i)] = model.law_force(law, data.samples[i].z, data.samples[i].v);
     return f;
   }
+  const std::string key = detail::state_column_key(model, law, data);
+  if (data.state_columns.find(key, f)) return f;
   std::vector<std::vector<double>> along(data.tracks.size());
   for (std::size_t i = 0; i < data.samples.size(); ++i) {
     const auto& s = data.samples[i];
@@ -107,6 +179,7 @@ Eigen::VectorXd law_force_column(const Model& model, std::size_t law, const Equa
     if (along[s.track].empty()) along[s.track] = model.law_force_along(law, tr.t, tr.z, tr.v);
     f[Eigen::Index(i)] = along[s.track].at(s.index);
   }
+  data.state_columns.store(key, f);
   return f;
 }
 
