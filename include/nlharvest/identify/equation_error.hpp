@@ -310,12 +310,15 @@ inline std::vector<double> shape_grid(const EquationErrorData& data) {
 
 namespace detail {
 /// Levenberg-Marquardt on an equation-error problem from its base model (iterations 0: the default).
+/// It stops at a relative cost decrease of 1e-6: the equation error only proposes starts for the
+/// output error, and a law with internal states pays an integration along the records per evaluation.
 template <class Model>
 LmResult equation_error_lm(const EquationErrorProblem<Model>& prob, int iterations) {
   std::vector<Bound> bounds;
   for (std::size_t j : prob.free) bounds.push_back(prob.info[j].bound);
   LmOptions o;
   if (iterations > 0) o.max_iterations = iterations;
+  o.cost_tolerance = 1e-6;
   return levenberg_marquardt(
       prob.start(), bounds, [&](const Eigen::VectorXd& q, Eigen::VectorXd& r) { prob.residual(q, r); },
       [&](const Eigen::VectorXd& q, const Eigen::VectorXd& r, Eigen::MatrixXd& J) { prob.jacobian(q, r, J); }, o);
