@@ -12,6 +12,7 @@
 #include <string_view>
 
 #include "../law_states.hpp"
+#include "stribeck_curve.hpp"
 
 namespace nlh {
 
@@ -40,13 +41,13 @@ struct LuGreFriction {
     const double fs = static_level();
     if (!(fs > 0.0)) return 1.0;
     const double r = v / vs;
-    return std::max((fc + fs_excess * std::exp(-r * r)) / fs, 1e-9);
+    return std::max((fc + fs_excess * stribeck_decay(r)) / fs, 1e-9);
   }
   double dshape_dv(double v) const {
     const double fs = static_level();
     if (!(fs > 0.0) || shape(v) <= 1e-9) return 0.0;
     const double r = v / vs;
-    return fs_excess * std::exp(-r * r) * (-2.0 * r / vs) / fs;
+    return fs_excess * stribeck_decay(r) * (-2.0 * r / vs) / fs;
   }
 
   void rest_state(double* s) const { s[0] = 0.0; }

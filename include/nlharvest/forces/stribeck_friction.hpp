@@ -4,6 +4,7 @@
 #include <array>
 
 #include "../force_law.hpp"
+#include "stribeck_curve.hpp"
 
 namespace nlh {
 
@@ -21,12 +22,12 @@ struct StribeckFriction {
     visit("fs_excess", fs_excess, Bound::nonnegative);
     visit("vs", vs, Bound::positive);
   }
-  double level(double v) const { const double r = v / vs; return fc + fs_excess * std::exp(-r * r); }
+  double level(double v) const { const double r = v / vs; return fc + fs_excess * stribeck_decay(r); }
   double slip_force(double, double v, int direction) const { return direction * level(v); }
   double dslip_dz(double, double, int) const { return 0.0; }
   double dslip_dv(double, double v, int direction) const {
     const double r = v / vs;
-    return direction * fs_excess * std::exp(-r * r) * (-2.0 * r / vs);
+    return direction * fs_excess * stribeck_decay(r) * (-2.0 * r / vs);
   }
   double stick_limit(int) const { return fc + fs_excess; }
   Describing describing(double Z, double w) const {
