@@ -35,6 +35,15 @@
 // included, on the same Newton path with the analytic Jacobian. The energy
 // integrals stay int f v dt; the energy the states hold (state_energy()) is what
 // separates a law's dissipation from storage: dissipated = int f v dt - its change.
+//
+// Variational equations (TimeIntegrator<Osc, true>, oscillators without law states):
+// two more column pairs after the integrals (index VARIATIONAL on), d(z, v)(t) times
+// the initial perturbation of z and of v, integrated beside the motion with the
+// Jacobian of the right-hand side, so one period gives the period map's monodromy.
+// At a velocity zero that reverses the slip the saltation matrix scales their
+// velocity row by a+ / a- (the accelerations after and before, at v = 0); while
+// stuck z and v are held, so the velocity row is zero (entering the stick is the
+// saltation with a+ = 0); breakaway needs none (the acceleration is zero on both sides).
 #pragma once
 #include <algorithm>
 #include <array>
@@ -91,12 +100,17 @@ struct IntegrationOptions {
 };
 
 /// Re-usable integrator of one oscillator: reset(), then advance_to() as often as needed.
-template <class Osc>
+/// Variational: also integrate the monodromy's columns (see the header comment).
+template <class Osc, bool Variational = false>
 class TimeIntegrator {
  public:
   static constexpr int law_state_count = Osc::state_count;
-  static constexpr int size = state_size + law_state_count;
-  /// z, v, the integrals, then the laws' internal states.
+  static_assert(!Variational || law_state_count == 0,
+                "variational equations are implemented for oscillators without law states");
+  /// Index of the first variational state: column 0 (dz, dv) for a perturbed z0, then column 1 for v0.
+  static constexpr int VARIATIONAL = state_size + law_state_count;
+  static constexpr int size = VARIATIONAL + (Variational ? 4 : 0);
+  /// z, v, the integrals, the laws' internal states, then (Variational) the monodromy's columns.
   using State = std::array<double, size>;
 
   /// Called at every velocity zero (an extremum of z) with (t, z).
@@ -242,7 +256,9 @@ class TimeIntegrator {
         for (int i = 0; i < size; ++i) yd[i] = 0.0;
         osc->state_derivatives(z, 0.0, ls, yd + LAW_STATES);  // held mass: states may still relax
       } else {
-        const ForceSample f = osc->force_values(z, v, ls, phase, eps);
+        // the variational rows need the force derivatives; the motion alone needs the values only
+        const ForceSample f = Variational ? osc->forces_with_states(z, v, ls, phase, eps)
+                                          : osc->force_values(z, v, ls, phase, eps);
         osc->state_derivatives(z, v, ls, yd + LAW_STATES);
         const double drive = drive_at(t, s, z, v);
         yd[Z_] = v;
@@ -251,6 +267,7 @@ class TimeIntegrator {
         yd[E_LOST] = f.role[1] * v;
         yd[E_STORED] = f.role[2] * v;
         yd[E_IN] = drive * v;
+        if constexpr (Variational) variational_rhs(t, y, f, yd);
       }
       yd[I_COS] = z * c;
       yd[I_SIN] = z * s;
@@ -263,6 +280,25 @@ class TimeIntegrator {
         if (e.w == w_ref && e.phi == 0.0) return -osc->m * e.acceleration_at_sine(s);
       }
       return osc->excitation.drive(t, z, v, osc->m);
+    }
+    /// The acceleration's derivatives d a / d z, d a / d v (the Jacobian's velocity row).
+    std::array<double, 2> acceleration_gradient(double t, double z, double v, const ForceSample& f) const {
+      return {(osc->excitation.ddrive_dz(t, z, v, osc->m) - f.dz) / osc->M,
+              (osc->excitation.ddrive_dv(t, z, v, osc->m) - f.dv) / osc->M};
+    }
+    /// Each monodromy column (dz, dv) moves by the Jacobian: dz' = dv, dv' = a_z dz + a_v dv.
+    void variational_rhs(double t, const double* y, const ForceSample& f, double* yd) const {
+      const std::array<double, 2> a = acceleration_gradient(t, y[Z_], y[V_], f);
+      for (int j = VARIATIONAL; j < size; j += 2) {
+        yd[j] = y[j + 1];
+        yd[j + 1] = a[0] * y[j] + a[1] * y[j + 1];
+      }
+    }
+    /// The acceleration at rest (v = 0) at (t, z) in a slip phase (zero in the stuck one).
+    double acceleration_at_rest(double t, double z, const double* ls, FrictionPhase slip) const {
+      if (slip == FrictionPhase::stuck) return 0.0;
+      const ForceSample f = osc->force_values(z, 0.0, ls, slip, eps);
+      return (osc->excitation.drive(t, z, 0.0, osc->m) - f.total) / osc->M;
     }
     /// The drive's kinks (the samples of a sampled drive): Dormand-Prince steps end on them.
     double next_breakpoint(double t) const {
@@ -281,9 +317,17 @@ class TimeIntegrator {
       const double drive = osc->excitation.drive(t, z, v, osc->m);
       const double dd_z = osc->excitation.ddrive_dz(t, z, v, osc->m);
       const double dd_v = osc->excitation.ddrive_dv(t, z, v, osc->m);
+      const std::array<double, 2> a = acceleration_gradient(t, z, v, f);
       at(Z_, V_) = 1.0;
-      at(V_, Z_) = (dd_z - f.dz) / osc->M;
-      at(V_, V_) = (dd_v - f.dv) / osc->M;
+      at(V_, Z_) = a[0];
+      at(V_, V_) = a[1];
+      // Newton's iteration matrix only: the variational rows' dependence on z and v (through
+      // the second derivatives of the forces) is left out, which a modified Newton iteration allows.
+      for (int j = VARIATIONAL; j < size; j += 2) {
+        at(j, j + 1) = 1.0;
+        at(j + 1, j) = a[0];
+        at(j + 1, j + 1) = a[1];
+      }
       for (int r = 0; r < 3; ++r) {
         at(E_HARVESTED + r, Z_) = v * f.role_dz[r];
         at(E_HARVESTED + r, V_) = f.role[r] + v * f.role_dv[r];
@@ -334,7 +378,9 @@ class TimeIntegrator {
     a[V_] = o.rtol * o.v_scale;
     for (int i = E_HARVESTED; i <= E_IN; ++i) a[i] = o.rtol * o.e_scale;
     a[I_COS] = a[I_SIN] = o.rtol * o.z_scale * 1e-2;
-    for (int i = LAW_STATES; i < size; ++i) a[i] = o.rtol * o.z_scale;  // states are displacement-like
+    for (int i = LAW_STATES; i < VARIATIONAL; ++i) a[i] = o.rtol * o.z_scale;  // states are displacement-like
+    // the columns start as perturbations of z and v in their own units (see SteadyStateSolver)
+    for (int i = VARIATIONAL; i < size; i += 2) a[i] = a[Z_], a[i + 1] = a[V_];
     return a;
   }
 
@@ -356,7 +402,10 @@ class TimeIntegrator {
     problem_.phase = phase;
     t_ = t0;
     y_ = y;
-    if (phase == FrictionPhase::stuck) y_[V_] = 0.0;
+    if (phase == FrictionPhase::stuck) {
+      y_[V_] = 0.0;
+      for (int j = VARIATIONAL + 1; j < size; j += 2) y_[j] = 0.0;  // held: no velocity perturbation survives
+    }
     if (explicit_) dopri_.reinit(t0, y_.data());
     else cvode_->reinit(t0, y_.data());
     if (phase == FrictionPhase::stuck) {
@@ -416,7 +465,20 @@ class TimeIntegrator {
     y_[V_] = 0.0;
     FrictionPhase next = phase_at_rest(t_, y_);
     if (next == old) next = FrictionPhase::stuck;  // grazing the limit in the old direction
+    if constexpr (Variational) reverse_saltation(old, next);
     restart(t_, y_, next);
+  }
+
+  /// Saltation at a velocity zero that reverses the slip (event v = 0, no explicit time
+  /// dependence): S = I + (f+ - f-) e_v^T / a- scales the velocity row by a+ / a-.
+  /// Sticking is restart()'s zero row; a grazing zero (a- = 0) leaves the rows as they are.
+  void reverse_saltation(FrictionPhase before, FrictionPhase after) {
+    if (after == FrictionPhase::stuck) return;
+    const double* ls = y_.data() + LAW_STATES;
+    const double a_before = problem_.acceleration_at_rest(t_, y_[Z_], ls, before);
+    if (a_before == 0.0) return;
+    const double ratio = problem_.acceleration_at_rest(t_, y_[Z_], ls, after) / a_before;
+    for (int j = VARIATIONAL + 1; j < size; j += 2) y_[j] *= ratio;
   }
 
   Problem problem_;

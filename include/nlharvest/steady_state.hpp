@@ -14,11 +14,16 @@
 //
 // Stability: the settled orbit's Floquet multipliers are the eigenvalues of the
 // monodromy matrix of the period map x -> P(x) (x = z, v and the laws' states at
-// the period boundary), by central finite differences of P: each perturbed
-// period is integrated in full, locating its own stick/slip switches, so the
-// matrix includes what saltation matrices would add at the switches (the
-// difference quotient converges to the saltation-corrected monodromy as long as
-// no perturbed orbit grazes a switch). stable = max |mu| < 1 + stability_tol.
+// the period boundary). Without law states the monodromy comes from the
+// variational equations, integrated over one period beside the orbit with the
+// saltation matrices at the stick/slip switches (integrate.hpp); the Newton
+// shooting step takes its monodromy the same way. Laws with internal states keep
+// finite differences of P (central for the multipliers, forward for shooting):
+// their variational rows would need the states' Jacobian beside the motion's and
+// the states' saltation at each switch, which is not derived. Each perturbed
+// period is integrated in full, locating its own switches, so the difference
+// quotient converges to the saltation-corrected monodromy as long as no perturbed
+// orbit grazes a switch. stable = max |mu| < 1 + stability_tol.
 // Newton shooting converges to unstable orbits as readily as to stable ones; by
 // default (attractor_only) an unstable result is discarded and the motion is
 // integrated on from the same start without shooting, so the result is the
@@ -33,6 +38,7 @@
 #include <limits>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "harmonic_balance/first_harmonic.hpp"
@@ -71,7 +77,7 @@ struct SteadyStateOptions {
   int max_periods = 20000;
   int average_periods = 1;     // average powers and amplitude over this many settled periods
   int shooting_after = 1;      // plain periods before the first shooting step (0 = never shoot)
-  bool floquet = true;         // compute the Floquet multipliers of the result (2 x dimension more periods)
+  bool floquet = true;         // compute the Floquet multipliers of the result (one more period; 2 x dimension with law states)
   bool attractor_only = true;  // an unstable orbit found by shooting is not a result: integrate on without it
   double stability_tol = 1e-4; // stable when max |mu| < 1 + this (well above the finite-difference monodromy error)
   /// Start of the integration: the first-harmonic HB orbit (fastest settling), rest (z = v = 0),
@@ -122,6 +128,16 @@ class SteadyStateSolver {
   // The boundary state: z, v and the laws' internal states (displacement-like).
   static constexpr int dimension = 2 + Osc::state_count;
   using Boundary = std::array<double, dimension>;
+  using Matrix = Eigen::Matrix<double, dimension, dimension>;
+  // The monodromy from the variational equations (without law states; see the header comment).
+  static constexpr bool variational = Osc::state_count == 0;
+  struct NoIntegrator {
+    NoIntegrator(const Osc&, const IntegrationOptions&) {}
+  };
+  using VariationalIntegrator = std::conditional_t<variational, TimeIntegrator<Osc, true>, NoIntegrator>;
+  // Periods a monodromy costs: one variational period, or the perturbed periods of the differences.
+  static constexpr int shooting_periods = variational ? 1 : dimension;
+  static constexpr int floquet_periods = variational ? 1 : 2 * dimension;
 
   static_assert(std::is_same_v<typename Osc::excitation_type, HarmonicBase>,
                 "steady_state needs a harmonic excitation (HarmonicBase): a periodic steady state is defined by "
@@ -129,7 +145,8 @@ class SteadyStateSolver {
 
  public:
   explicit SteadyStateSolver(const Osc& osc, SteadyStateOptions options = {})
-      : options_((options.validate(), options)), integrator_(osc, options.integration) {
+      : options_((options.validate(), options)), integrator_(osc, options.integration),
+        variational_(osc, options.integration) {
     integrator_.track_extrema(true);
     integrator_.on_extremum = [this](double, double z) { note(z); };
   }
@@ -141,6 +158,10 @@ class SteadyStateSolver {
     w_ = osc.excitation.w;
     T_ = osc.excitation.period();
     integrator_.set_reference_frequency(w_);
+    if constexpr (variational) {
+      variational_.set_oscillator(osc);
+      variational_.set_reference_frequency(w_);
+    }
     const Boundary start = start_state(osc);
     SteadyState out = settle(start, options_.shooting_after);
     if (options_.floquet) floquet(out);
@@ -151,7 +172,7 @@ class SteadyStateSolver {
       out.restarted_without_shooting = true;
       floquet(out);
     }
-    out.rhs_evaluations = integrator_.rhs_evaluations();
+    out.rhs_evaluations = rhs_evaluations();
     out.integrator = integrator_.integrator_name();
     return out;
   }
@@ -164,6 +185,7 @@ class SteadyStateSolver {
     const double F0 = osc.m * w_ * w_ * e.Y;
     scale_ = std::max({fh.Z, e.Y * osc.m / osc.M * 1e-3, 1e-12});
     integrator_.set_scales(scale_, scale_ * w_, std::max(F0 * scale_, 1e-300));
+    if constexpr (variational) variational_.set_scales(scale_, scale_ * w_, std::max(F0 * scale_, 1e-300));
     Boundary x{};
     osc.rest_states(x.data() + 2);
     if (fh.moving && options_.start == SteadyStateOptions::Start::first_harmonic) {
@@ -227,7 +249,7 @@ class SteadyStateSolver {
       const bool same_integrator = integrator_.hand_overs() == hand_overs_before;
       if (shooting_after > 0 && plain >= shooting_after && failed_shots < 2 && shots_ < 20 && same_integrator) {
         ++shots_;
-        out.periods += dimension;
+        out.periods += shooting_periods;
         const Boundary next = shooting_step(t_start, T, start, end, ref, w);
         integrator_.reset(t0, next[0], next[1], next.data() + 2);  // the forcing is T-periodic: restart here
         plain = shooting_after - 1;  // shoot again after one period if still not settled
@@ -240,11 +262,26 @@ class SteadyStateSolver {
                            "damped; raise max_periods or loosen settle_tol");
   }
 
-  /// Floquet multipliers of the orbit finish() ended on: central differences of the period map.
+  /// Floquet multipliers of the orbit finish() ended on.
   void floquet(SteadyState& out) {
-    constexpr double delta = 1e-5;  // relative perturbation: O(delta^2) truncation, O(rtol / delta) noise
     const double ref = std::max(out.Z, scale_ * 1e-6);
-    Eigen::Matrix<double, dimension, dimension> A;
+    Matrix A;
+    if constexpr (variational) A = variational_monodromy(orbit_t_, orbit_x_, ref);
+    else A = central_difference_monodromy(ref);
+    out.periods += floquet_periods;
+    bool solved = false;
+    out.floquet_multipliers = detail::eigenvalues(A, solved);
+    out.floquet_max = 0.0;
+    for (const std::complex<double>& mu : out.floquet_multipliers)
+      out.floquet_max = std::max(out.floquet_max, std::abs(mu));
+    out.stability_computed = solved && std::isfinite(out.floquet_max);
+    out.stable = out.stability_computed && out.floquet_max < 1.0 + options_.stability_tol;
+  }
+
+  /// The monodromy at x (a period boundary at t0) by central differences of the period map.
+  Matrix central_difference_monodromy(double ref) {
+    constexpr double delta = 1e-5;  // relative perturbation: O(delta^2) truncation, O(rtol / delta) noise
+    Matrix A;
     for (int j = 0; j < dimension; ++j) {
       Boundary xp = orbit_x_, xm = orbit_x_;
       const double h = delta * (j == 1 ? ref * w_ : ref);
@@ -253,14 +290,29 @@ class SteadyStateSolver {
       const Boundary Pp = period_map(orbit_t_, T_, xp), Pm = period_map(orbit_t_, T_, xm);
       for (int i = 0; i < dimension; ++i) A(i, j) = (Pp[i] - Pm[i]) / (2 * h);
     }
-    out.periods += 2 * dimension;
-    bool solved = false;
-    out.floquet_multipliers = detail::eigenvalues(A, solved);
-    out.floquet_max = 0.0;
-    for (const std::complex<double>& mu : out.floquet_multipliers)
-      out.floquet_max = std::max(out.floquet_max, std::abs(mu));
-    out.stability_computed = solved && std::isfinite(out.floquet_max);
-    out.stable = out.stability_computed && out.floquet_max < 1.0 + options_.stability_tol;
+    return A;
+  }
+  /// The monodromy at x (a period boundary at t0) from one period of the variational equations.
+  /// The columns start as perturbations of ref in z and ref w in v, so their tolerances are the motion's.
+  Matrix variational_monodromy(double t0, const Boundary& x, double ref) {
+    using Integrator = TimeIntegrator<Osc, true>;
+    constexpr int col = Integrator::VARIATIONAL;
+    const double h[2] = {ref, ref * w_};
+    typename Integrator::State y{};
+    y[Z_] = x[0];
+    y[V_] = x[1];
+    y[col] = h[0];      // column 0: (dz, dv) = (h0, 0)
+    y[col + 3] = h[1];  // column 1: (0, h1)
+    variational_.reset(t0, y);
+    const typename Integrator::State& e = variational_.advance_to(t0 + T_);
+    Matrix A;
+    for (int j = 0; j < 2; ++j)
+      for (int i = 0; i < 2; ++i) A(i, j) = e[std::size_t(col + 2 * j + i)] / h[j];
+    return A;
+  }
+  long rhs_evaluations() const {
+    if constexpr (variational) return integrator_.rhs_evaluations() + variational_.rhs_evaluations();
+    else return integrator_.rhs_evaluations();
   }
 
   void begin_period(double z) { z_min_ = z_max_ = z; }
@@ -284,19 +336,26 @@ class SteadyStateSolver {
     integrator_.reset(t0, x[0], x[1], x.data() + 2);
     return boundary(integrator_.advance_to(t0 + T));
   }
-  /// Newton step on the period map x -> P(x): the period just integrated is P(start);
-  /// one more from each perturbed component gives the monodromy by finite differences.
+  /// Newton step on the period map x -> P(x): the period just integrated is P(start); the
+  /// monodromy comes from the variational equations, or from one more period from each
+  /// perturbed component (forward differences) with law states.
   /// Falls back to the plain iterate when the step is singular or implausibly long.
   Boundary shooting_step(double t_start, double T, const State& start, const State& end, double ref, double w) {
     const Boundary x = boundary(start), P = boundary(end);
     std::array<double, dimension * dimension> A;
     Boundary step;
-    for (int j = 0; j < dimension; ++j) {
-      Boundary xp = x;
-      const double h = 1e-6 * (j == 1 ? ref * w : ref);
-      xp[j] += h;
-      const Boundary Pp = period_map(t_start, T, xp);
-      for (int i = 0; i < dimension; ++i) A[i * dimension + j] = (Pp[i] - P[i]) / h - (i == j);
+    if constexpr (variational) {
+      const Matrix M = variational_monodromy(t_start, x, ref);
+      for (int i = 0; i < dimension; ++i)
+        for (int j = 0; j < dimension; ++j) A[i * dimension + j] = M(i, j) - (i == j);
+    } else {
+      for (int j = 0; j < dimension; ++j) {
+        Boundary xp = x;
+        const double h = 1e-6 * (j == 1 ? ref * w : ref);
+        xp[j] += h;
+        const Boundary Pp = period_map(t_start, T, xp);
+        for (int i = 0; i < dimension; ++i) A[i * dimension + j] = (Pp[i] - P[i]) / h - (i == j);
+      }
     }
     for (int i = 0; i < dimension; ++i) step[i] = -(P[i] - x[i]);
     if (!detail::solve_linear_system(dimension, A.data(), step.data())) return P;
@@ -340,7 +399,7 @@ class SteadyStateSolver {
     out.P_loss = (e[E_LOST] - s[E_LOST] - (e_states_end[1] - e_states_start[1])) / span;
     out.P_in = (e[E_IN] - s[E_IN]) / span;
     out.energy_imbalance = out.P_in > 0 ? std::abs(out.P_in - out.P_harvest - out.P_loss) / out.P_in : 0.0;
-    out.rhs_evaluations = integrator_.rhs_evaluations();
+    out.rhs_evaluations = rhs_evaluations();
     orbit_t_ = integrator_.time();
     orbit_x_ = boundary(integrator_.state());
     if (out.Z < 1e-14 * std::max(1.0, std::abs(out.z_mean))) out.Z = 0.0;  // held stuck the whole period
@@ -349,6 +408,7 @@ class SteadyStateSolver {
 
   SteadyStateOptions options_;
   TimeIntegrator<Osc> integrator_;
+  VariationalIntegrator variational_;  // the monodromy's period (without law states)
   const Osc* osc_ = nullptr;
   double z_min_ = 0.0, z_max_ = 0.0;
   double w_ = 0.0, T_ = 0.0, scale_ = 1.0;  // of the oscillator being solved
