@@ -213,3 +213,75 @@ TEST_CASE("Duffing through the fold: shooting finds the unstable middle orbit on
   WARN("Duffing fold: Z = " << lower.Z << ", " << middle.Z << " (max |mu| " << middle.floquet_max << "), " << upper.Z
                             << "; from the middle start by default: " << from_middle.Z);
 }
+
+namespace {
+/// The period map's monodromy at the settled boundary of `osc` (exact stick-slip): from the
+/// variational equations with their saltation matrices, and by central differences of whole
+/// perturbed periods (each locating its own switches), for the test below to set side by side.
+template <class Osc>
+void monodromy_two_ways(const Osc& osc, double A_var[2][2], double A_fd[2][2]) {
+  IntegrationOptions o;
+  o.rtol = 1e-11;
+  o.z_scale = 1e-1;
+  o.v_scale = 1e-1 * osc.excitation.w;
+  const double T = osc.excitation.period();
+  TimeIntegrator<Osc> plain(osc, o);
+  plain.set_reference_frequency(osc.excitation.w);
+  plain.reset(0.0, 0.0, 0.0);
+  const int settle = 60;
+  const auto y = plain.advance_to(settle * T);
+  auto period_map = [&](double z, double v, double* out) {
+    plain.reset(settle * T, z, v);
+    const auto& e = plain.advance_to((settle + 1) * T);
+    out[0] = e[Z_], out[1] = e[V_];
+  };
+  const double h[2] = {1e-5, 1e-5 * osc.excitation.w};
+  for (int j = 0; j < 2; ++j) {
+    double p[2], m[2];
+    period_map(y[Z_] + (j == 0 ? h[0] : 0.0), y[V_] + (j == 1 ? h[1] : 0.0), p);
+    period_map(y[Z_] - (j == 0 ? h[0] : 0.0), y[V_] - (j == 1 ? h[1] : 0.0), m);
+    for (int i = 0; i < 2; ++i) A_fd[i][j] = (p[i] - m[i]) / (2 * h[j]);
+  }
+  using Variational = TimeIntegrator<Osc, true>;
+  Variational var(osc, o);
+  var.set_reference_frequency(osc.excitation.w);
+  typename Variational::State s{};
+  s[Z_] = y[Z_], s[V_] = y[V_];
+  s[Variational::VARIATIONAL] = 1.0;      // column 0: d/dz0
+  s[Variational::VARIATIONAL + 3] = 1.0;  // column 1: d/dv0
+  var.reset(settle * T, s);
+  const auto& e = var.advance_to((settle + 1) * T);
+  for (int j = 0; j < 2; ++j)
+    for (int i = 0; i < 2; ++i) A_var[i][j] = e[std::size_t(Variational::VARIATIONAL + 2 * j + i)];
+}
+}  // namespace
+
+TEST_CASE("variational monodromy with saltation matrices equals finite differences of stick-slip periods") {
+  // Viscous + Coulomb: at Omega = 0.5 the mass sticks twice a period (saltation into the stick, zero
+  // velocity row); at Omega = 1 with little friction it reverses without sticking (velocity row a+ / a-).
+  struct Case { double Omega, fs; bool sticks; };
+  for (const Case c : {Case{0.5, 1.0, true}, Case{1.0, 0.5, false}}) {
+    const double w = c.Omega * wn;
+    const Oscillator osc(m1, Forces(LinearViscous{0.8}, CoulombFriction{c.fs}), LinearSpring{k1},
+                         HarmonicBase{0.2, w, 0.0});
+    const SteadyState s = steady_state(osc);
+    CHECK((s.stick_fraction > 0.05) == c.sticks);
+    double A_var[2][2], A_fd[2][2];
+    monodromy_two_ways(osc, A_var, A_fd);
+    const double scale = std::abs(A_fd[0][0]) + std::abs(A_fd[1][1]) + std::abs(A_fd[0][1] * w) + std::abs(A_fd[1][0] / w);
+    CHECK(std::abs(A_var[0][0] - A_fd[0][0]) < 1e-5 * scale);
+    CHECK(std::abs(A_var[1][1] - A_fd[1][1]) < 1e-5 * scale);
+    CHECK(std::abs(A_var[0][1] - A_fd[0][1]) * w < 1e-5 * scale);
+    CHECK(std::abs(A_var[1][0] - A_fd[1][0]) / w < 1e-5 * scale);
+    const double det = A_var[0][0] * A_var[1][1] - A_var[0][1] * A_var[1][0];
+    // a stick collapses every perturbation onto one state: one multiplier is zero
+    if (c.sticks) CHECK(std::abs(det) < 1e-9 * scale * scale);
+    else CHECK(std::abs(det) > 1e-3 * scale * scale);
+    CHECK(s.stability_computed);
+    CHECK(s.stable);
+    WARN("Omega " << c.Omega << ": stick fraction " << s.stick_fraction << ", max |mu| " << s.floquet_max
+                  << ", monodromy (variational) " << A_var[0][0] << " " << A_var[0][1] << " / " << A_var[1][0] << " "
+                  << A_var[1][1] << ", (differences) " << A_fd[0][0] << " " << A_fd[0][1] << " / " << A_fd[1][0]
+                  << " " << A_fd[1][1]);
+  }
+}
