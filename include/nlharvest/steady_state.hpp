@@ -8,7 +8,7 @@
 // says which). The start is the
 // first-harmonic HB solution unless SteadyStateOptions::start says rest or a given
 // state, and when plain settling is slow a
-// Newton shooting step on the period map (finite-difference monodromy) jumps to
+// Newton shooting step on the period map (monodromy as for stability, below) jumps to
 // the periodic orbit; the reported result always comes from a plain period that
 // met the tolerance, so shooting only saves time.
 //
@@ -79,7 +79,7 @@ struct SteadyStateOptions {
   int shooting_after = 1;      // plain periods before the first shooting step (0 = never shoot)
   bool floquet = true;         // compute the Floquet multipliers of the result (one more period; 2 x dimension with law states)
   bool attractor_only = true;  // an unstable orbit found by shooting is not a result: integrate on without it
-  double stability_tol = 1e-4; // stable when max |mu| < 1 + this (well above the finite-difference monodromy error)
+  double stability_tol = 1e-4; // stable when max |mu| < 1 + this (well above the monodromy's integration error)
   /// Start of the integration: the first-harmonic HB orbit (fastest settling), rest (z = v = 0),
   /// or the given (z0, v0) at t = 0 (laws' states at rest), e.g. a point of a branch to continue.
   enum class Start { first_harmonic, rest, given } start = Start::first_harmonic;
