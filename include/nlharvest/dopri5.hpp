@@ -182,8 +182,11 @@ class Dopri5 {
                             e6 = 22. / 525, e7 = -1. / 40;
     const State y0 = y1_, k1 = k_[6];  // first-same-as-last: f(t1, y1) from the previous step
     const double t = t1_;
-    double size = 0;  // CVODE's test: the tolerance must exceed the rounding of y
-    for (int i = 0; i < N; ++i) size += std::pow(DBL_EPSILON * y0[i] / weight(i, y0[i], 0.0), 2);
+    // CVODE's test: the tolerance must exceed the rounding of y. Each term is below
+    // DBL_EPSILON / rtol, so it can only fail for rtol < DBL_EPSILON.
+    double size = 0;
+    if (rtol_ < DBL_EPSILON)
+      for (int i = 0; i < N; ++i) size += std::pow(DBL_EPSILON * y0[i] / weight(i, y0[i], 0.0), 2);
     if (std::sqrt(size / N) > 1)
       throw IntegrationError(CV_TOO_MUCH_ACC, t,
                              "explicit Runge-Kutta failed with CV_TOO_MUCH_ACC at t = " + std::to_string(t) +

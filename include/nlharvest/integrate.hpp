@@ -248,9 +248,14 @@ class TimeIntegrator {
     double eps;
     double w_ref;
 
+    // Dormand-Prince's last two stages share a time: their cosine and sine are computed once.
+    mutable double trig_t = HUGE_VAL, trig_w = 0.0, trig_c = 1.0, trig_s = 0.0;
+
     void rhs(double t, const double* y, double* yd) const {
       const double z = y[Z_], v = y[V_];
-      const double c = std::cos(w_ref * t), s = std::sin(w_ref * t);
+      if (t != trig_t || w_ref != trig_w)
+        trig_t = t, trig_w = w_ref, trig_c = std::cos(w_ref * t), trig_s = std::sin(w_ref * t);
+      const double c = trig_c, s = trig_s;
       const double* ls = y + LAW_STATES;
       if (phase == FrictionPhase::stuck) {
         for (int i = 0; i < size; ++i) yd[i] = 0.0;
