@@ -173,7 +173,7 @@ class SteadyStateSolver {
       floquet(out);
     }
     out.rhs_evaluations = rhs_evaluations();
-    out.integrator = integrator_.integrator_name();
+    out.integrator = integrator_name();
     return out;
   }
 
@@ -309,6 +309,15 @@ class SteadyStateSolver {
     for (int j = 0; j < 2; ++j)
       for (int i = 0; i < 2; ++i) A(i, j) = e[std::size_t(col + 2 * j + i)] / h[j];
     return A;
+  }
+  /// Both integrators start by the same rule; the monodromy's may also have handed over to BDF.
+  std::string integrator_name() const {
+    const std::string name = integrator_.integrator_name();
+    if constexpr (variational) {
+      const std::string other = variational_.integrator_name();
+      if (other.size() > name.size()) return other;  // "dopri5+cvode-bdf" against "dopri5"
+    }
+    return name;
   }
   long rhs_evaluations() const {
     if constexpr (variational) return integrator_.rhs_evaluations() + variational_.rhs_evaluations();
