@@ -14,7 +14,8 @@
 //
 // Stability: the settled orbit's Floquet multipliers are the eigenvalues of the
 // monodromy matrix of the period map x -> P(x) (x = z, v and the laws' states at
-// the period boundary). Without law states the monodromy comes from the
+// the period boundary). Without law states (and unless CVODE Adams integrates: see
+// the constructor) the monodromy comes from the
 // variational equations, integrated over one period beside the orbit with the
 // saltation matrices at the stick/slip switches (integrate.hpp); the Newton
 // shooting step takes its monodromy the same way. Laws with internal states keep
@@ -136,8 +137,6 @@ class SteadyStateSolver {
   };
   using VariationalIntegrator = std::conditional_t<variational, TimeIntegrator<Osc, true>, NoIntegrator>;
   // Periods a monodromy costs: one variational period, or the perturbed periods of the differences.
-  static constexpr int shooting_periods = variational ? 1 : dimension;
-  static constexpr int floquet_periods = variational ? 1 : 2 * dimension;
 
   static_assert(std::is_same_v<typename Osc::excitation_type, HarmonicBase>,
                 "steady_state needs a harmonic excitation (HarmonicBase): a periodic steady state is defined by "
@@ -146,7 +145,11 @@ class SteadyStateSolver {
  public:
   explicit SteadyStateSolver(const Osc& osc, SteadyStateOptions options = {})
       : options_((options.validate(), options)), integrator_(osc, options.integration),
-        variational_(osc, options.integration) {
+        variational_(osc, options.integration),
+        // CVODE Adams on the variational system (its Newton matrix leaves out the second-derivative
+        // coupling) gave shooting steps that did not converge on tanh orbits: differences there.
+        use_variational_(variational && !(options.integration.stepper == Stepper::cvode &&
+                                          options.integration.method == Multistep::adams)) {
     integrator_.track_extrema(true);
     integrator_.on_extremum = [this](double, double z) { note(z); };
   }
@@ -249,7 +252,7 @@ class SteadyStateSolver {
       const bool same_integrator = integrator_.hand_overs() == hand_overs_before;
       if (shooting_after > 0 && plain >= shooting_after && failed_shots < 2 && shots_ < 20 && same_integrator) {
         ++shots_;
-        out.periods += shooting_periods;
+        out.periods += use_variational_ ? 1 : dimension;
         const Boundary next = shooting_step(t_start, T, start, end, ref, w);
         integrator_.reset(t0, next[0], next[1], next.data() + 2);  // the forcing is T-periodic: restart here
         plain = shooting_after - 1;  // shoot again after one period if still not settled
@@ -266,9 +269,8 @@ class SteadyStateSolver {
   void floquet(SteadyState& out) {
     const double ref = std::max(out.Z, scale_ * 1e-6);
     Matrix A;
-    if constexpr (variational) A = variational_monodromy(orbit_t_, orbit_x_, ref);
-    else A = central_difference_monodromy(ref);
-    out.periods += floquet_periods;
+    A = use_variational_ ? variational_monodromy(orbit_t_, orbit_x_, ref) : central_difference_monodromy(ref);
+    out.periods += use_variational_ ? 1 : 2 * dimension;
     bool solved = false;
     out.floquet_multipliers = detail::eigenvalues(A, solved);
     out.floquet_max = 0.0;
@@ -295,20 +297,25 @@ class SteadyStateSolver {
   /// The monodromy at x (a period boundary at t0) from one period of the variational equations.
   /// The columns start as perturbations of ref in z and ref w in v, so their tolerances are the motion's.
   Matrix variational_monodromy(double t0, const Boundary& x, double ref) {
-    using Integrator = TimeIntegrator<Osc, true>;
-    constexpr int col = Integrator::VARIATIONAL;
-    const double h[2] = {ref, ref * w_};
-    typename Integrator::State y{};
-    y[Z_] = x[0];
-    y[V_] = x[1];
-    y[col] = h[0];      // column 0: (dz, dv) = (h0, 0)
-    y[col + 3] = h[1];  // column 1: (0, h1)
-    variational_.reset(t0, y);
-    const typename Integrator::State& e = variational_.advance_to(t0 + T_);
-    Matrix A;
-    for (int j = 0; j < 2; ++j)
-      for (int i = 0; i < 2; ++i) A(i, j) = e[std::size_t(col + 2 * j + i)] / h[j];
-    return A;
+    if constexpr (!variational) {
+      (void)t0, (void)x, (void)ref;
+      throw std::logic_error("variational monodromy of an oscillator with law states");
+    } else {
+      using Integrator = TimeIntegrator<Osc, true>;
+      constexpr int col = Integrator::VARIATIONAL;
+      const double h[2] = {ref, ref * w_};
+      typename Integrator::State y{};
+      y[Z_] = x[0];
+      y[V_] = x[1];
+      y[col] = h[0];      // column 0: (dz, dv) = (h0, 0)
+      y[col + 3] = h[1];  // column 1: (0, h1)
+      variational_.reset(t0, y);
+      const typename Integrator::State& e = variational_.advance_to(t0 + T_);
+      Matrix A;
+      for (int j = 0; j < 2; ++j)
+        for (int i = 0; i < 2; ++i) A(i, j) = e[std::size_t(col + 2 * j + i)] / h[j];
+      return A;
+    }
   }
   /// Both integrators start by the same rule; the monodromy's may also have handed over to BDF.
   std::string integrator_name() const {
@@ -353,7 +360,7 @@ class SteadyStateSolver {
     const Boundary x = boundary(start), P = boundary(end);
     std::array<double, dimension * dimension> A;
     Boundary step;
-    if constexpr (variational) {
+    if (use_variational_) {
       const Matrix M = variational_monodromy(t_start, x, ref);
       for (int i = 0; i < dimension; ++i)
         for (int j = 0; j < dimension; ++j) A[i * dimension + j] = M(i, j) - (i == j);
@@ -418,6 +425,7 @@ class SteadyStateSolver {
   SteadyStateOptions options_;
   TimeIntegrator<Osc> integrator_;
   VariationalIntegrator variational_;  // the monodromy's period (without law states)
+  bool use_variational_;               // the monodromy from variational_, not from differences
   const Osc* osc_ = nullptr;
   double z_min_ = 0.0, z_max_ = 0.0;
   double w_ = 0.0, T_ = 0.0, scale_ = 1.0;  // of the oscillator being solved
