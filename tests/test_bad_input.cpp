@@ -512,8 +512,9 @@ TEST_CASE("nlh-sweep: kill -9 mid-sweep leaves the previous file intact and no p
   const fs::path d = scratch("kill");
   const fs::path csv = d / "sweep.csv";
   write(csv, "previous complete result\n");
-  // ~2000 time-integration points take many seconds; the kill comes after 0.5 s.
-  const Outcome killed = run_app("nlh-sweep", split_args(sweep_model + "--Y 0.1 --Omega 0.2:3:2000 --method time:exact "
+  // The kill comes after 0.5 s; 200000 time-integration points take about a hundred times longer
+  // (2000 no longer outlasted it once the integrator got faster).
+  const Outcome killed = run_app("nlh-sweep", split_args(sweep_model + "--Y 0.1 --Omega 0.2:3:200000 --method time:exact "
                                                                         "--threads 2 --out " + csv.string()),
                                  0.5);
   REQUIRE(killed.signal == SIGKILL);
