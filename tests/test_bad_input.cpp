@@ -511,12 +511,14 @@ TEST_CASE("apps: bad flags and values exit non-zero with one stderr line naming 
 TEST_CASE("nlh-sweep: kill -9 mid-sweep leaves the previous file intact and no partial file") {
   const fs::path d = scratch("kill");
   const fs::path csv = d / "sweep.csv";
+  const std::string sweep = sweep_model + "--Y 0.1 --Omega 0.2:3:1000 --method time:exact --threads 2 --out " + csv.string();
+  // The kill comes a quarter of the way through the time the same sweep took to finish, so it
+  // lands mid-sweep however fast the machine and the integrator are (with room for load changes).
+  const auto start = std::chrono::steady_clock::now();
+  REQUIRE(run_app("nlh-sweep", split_args(sweep)).code == 0);
+  const double full_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   write(csv, "previous complete result\n");
-  // The kill comes after 0.5 s; 200000 time-integration points take about a hundred times longer
-  // (2000 no longer outlasted it once the integrator got faster).
-  const Outcome killed = run_app("nlh-sweep", split_args(sweep_model + "--Y 0.1 --Omega 0.2:3:200000 --method time:exact "
-                                                                        "--threads 2 --out " + csv.string()),
-                                 0.5);
+  const Outcome killed = run_app("nlh-sweep", split_args(sweep), full_s / 4);
   REQUIRE(killed.signal == SIGKILL);
   CHECK(slurp(csv) == "previous complete result\n");
   CHECK(files_in(d) == std::vector<std::string>{"sweep.csv"});
