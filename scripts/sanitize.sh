@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # CI stage: builds the tests AND the apps with AddressSanitizer + UndefinedBehaviorSanitizer
-# (GCC) into ${ASAN_BUILD_DIR:-build-asan} and runs the whole ctest suite there, so the
-# tests that start apps as processes (NLH_BIN) exercise sanitized apps too. Any report
-# aborts the offending process and fails the stage.
+# (clang 14: it builds them faster than GCC) into ${ASAN_BUILD_DIR:-build-asan} and runs
+# the whole ctest suite there, so the tests that start apps as processes (NLH_BIN) exercise
+# sanitized apps too. Any report aborts the offending process and fails the stage.
 #   scripts/sanitize.sh                 # everything
 #   scripts/sanitize.sh -R bad_input    # extra arguments go to ctest (e.g. a subset)
 set -euo pipefail
@@ -12,9 +12,12 @@ JOBS=${JOBS:-$(nproc)}
 # -O1 keeps the build and the run fast enough for CI; -g1 gives file:line in reports.
 SAN="-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer"
 start=$(date +%s)
+# clang's sanitizer runtimes; libomp because SUNDIALS' CMake package asks for OpenMP.
+scripts/setup-debian.sh clang-14 libclang-rt-14-dev libomp-14-dev
+CXX=$(command -v clang++-14 || command -v clang++)
 # With SANITIZE_TARGETS the examples are not built, so their ctest cases are not registered.
 examples=ON; [ -z "${SANITIZE_TARGETS:-}" ] || examples=OFF
-cmake -S . -B "$BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+cmake -S . -B "$BUILD_DIR" -G Ninja -DCMAKE_CXX_COMPILER="$CXX" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" \
   -DCMAKE_CXX_FLAGS="$SAN" -DCMAKE_EXE_LINKER_FLAGS="$SAN" \
   -DNLH_BUILD_BENCH=OFF -DNLH_BUILD_EXAMPLES="$examples" >/dev/null
@@ -33,4 +36,4 @@ export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:strict_string_checks=1:dete
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 ctest --test-dir "$BUILD_DIR" --output-on-failure --timeout 900 -j "$JOBS" "$@"
 done_at=$(date +%s)
-echo "sanitize: build $((built - start)) s, tests $((done_at - built)) s (ASan + UBSan, GCC)"
+echo "sanitize: build $((built - start)) s, tests $((done_at - built)) s (ASan + UBSan, clang)"
