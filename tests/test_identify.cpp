@@ -84,6 +84,36 @@ TEST_CASE("preprocessing: zero-phase filter keeps the phase, noise floor is esti
   CHECK(noise_floor(noisy) == Approx(1e-3).epsilon(0.05));
 }
 
+TEST_CASE("diagnosis: the change of equivalent stiffness and damping with amplitude is said not to apply without amplitude steps") {
+  RecordDiagnosis small, large;
+  small.amplitude_m = 1e-3, small.k_eq = 100, small.c_eq = 2;
+  large.amplitude_m = 3e-3, large.k_eq = 150, large.c_eq = 1;
+  const detail::ResidualPool pool;
+  Diagnosis stepped;
+  stepped.records = {small, large};
+  detail::pooled_diagnosis(pool, stepped);
+  CHECK(stepped.amplitude_change_not_applicable.empty());
+  CHECK(stepped.k_eq_change_percent == Approx(50));
+  CHECK(stepped.c_eq_change_percent == Approx(-50));
+  CHECK(detail::diagnosis_block(stepped).find("equivalent stiffness change smallest -> largest amplitude +50.0%, damping -50.0%") !=
+        std::string::npos);
+  Diagnosis broadband;   // one record: nothing to compare
+  broadband.records = {large};
+  detail::pooled_diagnosis(pool, broadband);
+  CHECK(std::isnan(broadband.k_eq_change_percent));
+  CHECK(std::isnan(broadband.c_eq_change_percent));
+  const std::string one = detail::diagnosis_block(broadband);
+  CHECK(one.find("does not apply to this record set (one record with a steady part") != std::string::npos);
+  CHECK(one.find("-%") == std::string::npos);
+  Diagnosis same;   // several records of one amplitude
+  large.k_eq = 100;
+  same.records = {large, large};
+  detail::pooled_diagnosis(pool, same);
+  CHECK(std::isnan(same.k_eq_change_percent));
+  CHECK(detail::diagnosis_block(same).find("does not apply to this record set (the records' amplitudes differ by less than 20%") !=
+        std::string::npos);
+}
+
 TEST_CASE("a switched-off law contributes nothing, a switched-on one is the law itself") {
   DefaultModel<> model;
   const int i = DefaultModel<>::law_index("stribeck_friction");

@@ -51,6 +51,8 @@ struct Diagnosis {
   double extreme_concentration = 0;      // ... where |z - mean| > 0.8 max|z - mean|
   double k_eq_change_percent = std::numeric_limits<double>::quiet_NaN();   // smallest -> largest amplitude
   double c_eq_change_percent = std::numeric_limits<double>::quiet_NaN();
+  // why the two changes above do not apply to the record set (empty when they do)
+  std::string amplitude_change_not_applicable;
   std::vector<RecordDiagnosis> records;
 };
 
@@ -184,14 +186,20 @@ inline void pooled_diagnosis(const ResidualPool& pool, Diagnosis& g) {
   if (pool.odd2 + pool.even2 > 0) g.odd_fraction = pool.odd2 / (pool.odd2 + pool.even2);
   if (pool.e_all > 0 && pool.n_rev > 0) g.reversal_concentration = (pool.e_rev / pool.e_all) / (pool.n_rev / pool.n_all);
   if (pool.e_all > 0 && pool.n_ext > 0) g.extreme_concentration = (pool.e_ext / pool.e_all) / (pool.n_ext / pool.n_all);
-  if (g.records.size() < 2) return;
+  if (g.records.size() < 2) {
+    g.amplitude_change_not_applicable = g.records.empty() ? "no record has a steady part"
+                                                          : "one record with a steady part: no amplitude steps to compare";
+    return;
+  }
   auto by_amplitude = [](const RecordDiagnosis& a, const RecordDiagnosis& b) { return a.amplitude_m < b.amplitude_m; };
   const auto lo = std::min_element(g.records.begin(), g.records.end(), by_amplitude);
   const auto hi = std::max_element(g.records.begin(), g.records.end(), by_amplitude);
-  if (hi->amplitude_m > 1.2 * lo->amplitude_m) {
-    if (lo->k_eq != 0) g.k_eq_change_percent = 100 * (hi->k_eq - lo->k_eq) / std::abs(lo->k_eq);
-    if (lo->c_eq != 0) g.c_eq_change_percent = 100 * (hi->c_eq - lo->c_eq) / std::abs(lo->c_eq);
+  if (!(hi->amplitude_m > 1.2 * lo->amplitude_m)) {
+    g.amplitude_change_not_applicable = "the records' amplitudes differ by less than 20%: no amplitude steps to compare";
+    return;
   }
+  if (lo->k_eq != 0) g.k_eq_change_percent = 100 * (hi->k_eq - lo->k_eq) / std::abs(lo->k_eq);
+  if (lo->c_eq != 0) g.c_eq_change_percent = 100 * (hi->c_eq - lo->c_eq) / std::abs(lo->c_eq);
 }
 
 }  // namespace detail

@@ -37,9 +37,13 @@ inline std::string diagnosis_block(const Diagnosis& g) {
     << " m, excitation sensor noise through the model " << num(g.input_noise_floor_m) << " m)\n"
     << "    force residual rms " << num(g.force_residual_rms_N) << " N; odd harmonic share " << num(g.odd_fraction, "%.3f")
     << "; concentration near velocity reversals " << num(g.reversal_concentration, "%.2f")
-    << ", near displacement extremes " << num(g.extreme_concentration, "%.2f") << " (1 = uniform)\n"
-    << "    equivalent stiffness change smallest -> largest amplitude " << num(g.k_eq_change_percent, "%+.1f")
-    << "%, damping " << num(g.c_eq_change_percent, "%+.1f") << "%\n";
+    << ", near displacement extremes " << num(g.extreme_concentration, "%.2f") << " (1 = uniform)\n";
+  if (!g.amplitude_change_not_applicable.empty())
+    s << "    equivalent stiffness and damping change with amplitude: does not apply to this record set ("
+      << g.amplitude_change_not_applicable << ")\n";
+  else
+    s << "    equivalent stiffness change smallest -> largest amplitude " << num(g.k_eq_change_percent, "%+.1f")
+      << "%, damping " << num(g.c_eq_change_percent, "%+.1f") << "%\n";
   return s.str();
 }
 }  // namespace detail
