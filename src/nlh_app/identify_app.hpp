@@ -87,6 +87,8 @@ inline nlohmann::json diagnosis_json(const Diagnosis& g) {
           {"reversal_concentration", num(g.reversal_concentration)},
           {"extreme_concentration", num(g.extreme_concentration)},
           {"k_eq_change_percent", num(g.k_eq_change_percent)}, {"c_eq_change_percent", num(g.c_eq_change_percent)},
+          {"amplitude_change_not_applicable",
+           g.amplitude_change_not_applicable.empty() ? nlohmann::json() : nlohmann::json(g.amplitude_change_not_applicable)},
           {"records", recs}};
 }
 
