@@ -138,9 +138,12 @@ inline CLI::Validator positive_number() {
       "POSITIVE");
 }
 
-/// Runs an app: `setup` declares flags on the CLI11 app, `body` does the work.
-inline int run(int argc, char** argv, const std::string& description,
-               const std::function<void(CLI::App&)>& setup, const std::function<int()>& body) {
+/// Runs an app: `setup` declares flags on the CLI11 app, `body` (any callable returning int) does
+/// the work. A template rather than std::function: in the fuzz harness's parse-only build the body
+/// is never called, so none of the work it reaches is compiled into code.
+template <class Body>
+int run(int argc, char** argv, const std::string& description, const std::function<void(CLI::App&)>& setup,
+        const Body& body) {
   CLI::App app{description};
   app.name(argc > 0 ? std::string(argv[0]).substr(std::string(argv[0]).find_last_of('/') + 1) : "nlh");
   app.option_defaults()->always_capture_default();   // --help shows every default
@@ -162,8 +165,9 @@ inline int run(int argc, char** argv, const std::string& description,
   }
   if (quiet) progress_allowed() = false;
 #ifdef NLH_APP_PARSE_ONLY
+  (void)body;
   return 0;  // built into the command-line fuzz harness (tests/fuzz): parse the flags, do no work
-#endif
+#else
   try {
     return body();
   } catch (const InputError& e) {
@@ -178,6 +182,7 @@ inline int run(int argc, char** argv, const std::string& description,
     return 3;
   }
   return 2;
+#endif
 }
 
 }  // namespace nlh::app
