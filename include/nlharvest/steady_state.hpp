@@ -226,10 +226,7 @@ class SteadyStateSolver {
       const State start = integrator_.state();
       const double stuck_before = integrator_.stuck_time();
       const long hand_overs_before = integrator_.hand_overs();
-      begin_period(start[Z_]);
-      const State end = integrator_.advance_to(t0 + T);
-      note(end[Z_]);
-      ++out.periods;
+      const State end = integrate_period(t0 + T, out);
       ++plain;
       const double Z = 0.5 * (z_max_ - z_min_);
       const double ref = std::max(Z, scale_ * 1e-6);
@@ -241,7 +238,7 @@ class SteadyStateSolver {
       t0 += T;
       if (residual <= settle_tol) {
         out.settle_residual = residual;
-        return finish(out, start, end, t0, T, stuck_before, osc_->excitation.phi);
+        return finish(out, start, end, t0, T, stuck_before, options_.average_periods);
       }
       // A stiff (small-eps tanh) orbit can settle onto a period-to-period jitter of the
       // integration above 20 rtol: once the residual has stopped falling for 16 periods,
@@ -251,7 +248,7 @@ class SteadyStateSolver {
       else ++stagnant, rises += residual > last_residual;
       if (stagnant >= 16 && 2 * rises >= stagnant && residual <= noise_ceiling * options_.integration.rtol) {
         out.settle_residual = residual;
-        return finish(out, start, end, t0, T, stuck_before, osc_->excitation.phi);
+        return finish(out, start, end, t0, T, stuck_before, options_.average_periods);
       }
       if (shots_ > 0 && residual > 0.5 * last_residual) ++failed_shots;  // Newton is not contracting here
       last_residual = residual;
@@ -397,32 +394,31 @@ class SteadyStateSolver {
   SteadyState summarise_unsettled(SteadyState out, double t0, double T) {
     const State start = integrator_.state();
     const double stuck_before = integrator_.stuck_time();
-    begin_period(start[Z_]);
-    const State end = integrator_.advance_to(t0 + T);
-    note(end[Z_]);
-    ++out.periods;
+    const State end = integrate_period(t0 + T, out);
     out.periodic = false;
-    return finish(out, start, end, t0 + T, T, stuck_before, osc_->excitation.phi, options_.unsettled_periods);
+    return finish(out, start, end, t0 + T, T, stuck_before, options_.unsettled_periods);
   }
 
-  SteadyState finish(SteadyState out, const State& start, const State& end, double t0, double T,
-                     double stuck_before, double phi) {
-    return finish(out, start, end, t0, T, stuck_before, phi, options_.average_periods);
+  /// Integrates on to `t_end` (one period on), z's extremes on the way in z_min_, z_max_; returns the end state.
+  State integrate_period(double t_end, SteadyState& out) {
+    begin_period(integrator_.state()[Z_]);
+    const State end = integrator_.advance_to(t_end);
+    note(end[Z_]);
+    ++out.periods;
+    return end;
   }
+
   /// One period (start -> end, ending at t0) is in hand; averages over K periods in all.
   SteadyState finish(SteadyState out, const State& start, const State& end, double t0, double T,
-                     double stuck_before, double phi, int K) {
+                     double stuck_before, int K) {
     State s = start, e = end;
     const std::array<double, 3> e_states_start = osc_->state_energy(start.data() + LAW_STATES);
     double zmin = z_min_, zmax = z_max_;
     double stuck0 = stuck_before;
     for (int k = 1; k < K; ++k) {
-      begin_period(integrator_.state()[Z_]);
-      e = integrator_.advance_to(t0 + k * T);
-      note(e[Z_]);
+      e = integrate_period(t0 + k * T, out);
       zmin = std::min(zmin, z_min_);
       zmax = std::max(zmax, z_max_);
-      ++out.periods;
     }
     const double span = K * T;
     // Dissipation of laws with memory: int f v dt minus the change of their stored energy
@@ -433,7 +429,7 @@ class SteadyStateSolver {
     const double a1 = 2.0 / span * (e[I_COS] - s[I_COS]);
     const double b1 = 2.0 / span * (e[I_SIN] - s[I_SIN]);
     out.Z1 = std::hypot(a1, b1);
-    out.phase1 = std::remainder(std::atan2(-a1, b1) - phi, 2.0 * pi);
+    out.phase1 = std::remainder(std::atan2(-a1, b1) - osc_->excitation.phi, 2.0 * pi);
     out.stick_fraction = (integrator_.stuck_time() - stuck0) / span;
     out.P_harvest = (e[E_HARVESTED] - s[E_HARVESTED] - (e_states_end[0] - e_states_start[0])) / span;
     out.P_loss = (e[E_LOST] - s[E_LOST] - (e_states_end[1] - e_states_start[1])) / span;
