@@ -296,16 +296,29 @@ template <class L>
 double regularised_force(const L& law, double z, double v, double eps) {
   return detail::tanh_blend(std::tanh(v / eps), [&](int d) { return law.slip_force(z, v, d); });
 }
+/// The regularised force and its derivatives d/dz, d/dv (a Jacobian's or the variational
+/// equations' evaluation), sharing one tanh.
+struct RegularisedSample {
+  double force, dz, dv;
+};
+template <class L>
+RegularisedSample regularised_sample(const L& law, double z, double v, double eps) {
+  const double s = std::tanh(v / eps);
+  const double forward = law.slip_force(z, v, +1), backward = law.slip_force(z, v, -1);
+  const double ds = (1.0 - s * s) / eps;
+  RegularisedSample out;
+  out.force = detail::tanh_blend(s, [&](int d) { return d > 0 ? forward : backward; });
+  out.dz = detail::tanh_blend(s, [&](int d) { return law.dslip_dz(z, v, d); });
+  out.dv = 0.5 * ds * (forward - backward) + detail::tanh_blend(s, [&](int d) { return law.dslip_dv(z, v, d); });
+  return out;
+}
 template <class L>
 double regularised_dforce_dz(const L& law, double z, double v, double eps) {
-  return detail::tanh_blend(std::tanh(v / eps), [&](int d) { return law.dslip_dz(z, v, d); });
+  return regularised_sample(law, z, v, eps).dz;
 }
 template <class L>
 double regularised_dforce_dv(const L& law, double z, double v, double eps) {
-  const double s = std::tanh(v / eps);
-  const double ds = (1.0 - s * s) / eps;
-  return 0.5 * ds * (law.slip_force(z, v, +1) - law.slip_force(z, v, -1)) +
-         0.5 * (1.0 + s) * law.dslip_dv(z, v, +1) + 0.5 * (1.0 - s) * law.dslip_dv(z, v, -1);
+  return regularised_sample(law, z, v, eps).dv;
 }
 
 /// Force with the exact (set-valued) sign: sgn(0) = 0 for symmetric laws. Used by

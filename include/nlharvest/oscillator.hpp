@@ -158,9 +158,12 @@ class Oscillator {
       } else if constexpr (is_set_valued_v<L>) {
         if (phase == FrictionPhase::stuck) return;
         if (phase == FrictionPhase::smooth) {
-          f = regularised_force(law, z, v, eps);
-          if constexpr (Derivatives)
-            fz = regularised_dforce_dz(law, z, v, eps), fv = regularised_dforce_dv(law, z, v, eps);
+          if constexpr (Derivatives) {
+            const RegularisedSample r = regularised_sample(law, z, v, eps);
+            f = r.force, fz = r.dz, fv = r.dv;
+          } else {
+            f = regularised_force(law, z, v, eps);
+          }
         } else {
           const int d = phase == FrictionPhase::slip_positive ? +1 : -1;
           f = law.slip_force(z, v, d);
