@@ -24,6 +24,16 @@
 // the same stages, does not see what it lost (linear interpolation: 7x CVODE's error at the
 // same tolerance). Stepping from sample to sample keeps each step smooth.
 //
+// Step hook: a Problem may also provide
+//   void begin_step(double t, double h) const;   // the stages come at t + c h, c in stage_nodes
+// called before every attempted step, so it can prepare what its right-hand side needs at the
+// stage times at once (the drive's sines by rotation: integrate.hpp).
+//
+// Quadratures: the components [QBegin, QEnd) are running integrals whose derivatives do not
+// depend on the state's own integrals (rhs never reads them). They are summed with the method's
+// weights and enter the error estimate and the dense output like the other components, but the
+// stage states are built for the other components only.
+//
 // Stiffness: h |lambda| is estimated every step from the last two stages, which
 // are evaluated at the same time (|f(y1) - f(y_6)| / |y1 - y_6|, Hairer's test);
 // when it exceeds 3.25 (the edge of the method's stability region) on 15
@@ -48,13 +58,21 @@ template <class P, class = void>
 struct has_breakpoints : std::false_type {};
 template <class P>
 struct has_breakpoints<P, std::void_t<decltype(std::declval<const P&>().next_breakpoint(0.0))>> : std::true_type {};
+template <class P, class = void>
+struct has_begin_step : std::false_type {};
+template <class P>
+struct has_begin_step<P, std::void_t<decltype(std::declval<const P&>().begin_step(0.0, 0.0))>> : std::true_type {};
 }  // namespace detail
 
-template <class Problem, int N>
+template <class Problem, int N, int QBegin = N, int QEnd = N>
 class Dopri5 {
+  static_assert(0 <= QBegin && QBegin <= QEnd && QEnd <= N, "Dopri5: quadratures must be a range of the state");
+
  public:
   using State = std::array<double, N>;
   static constexpr int max_roots = 2;
+  /// The distinct stage times of a step from t of size h: t + c h for these c (c = 1 twice: the last two stages).
+  static constexpr std::array<double, 5> stage_nodes = {1. / 5, 3. / 10, 4. / 5, 8. / 9, 1.};
 
   Dopri5(Problem& problem, double rtol, const double* atol) : problem_(problem) { set_tolerances(rtol, atol); }
 
@@ -171,8 +189,21 @@ class Dopri5 {
   }
 
   /// One accepted step from (t1_, y1_); retries with smaller steps until the error test passes.
+  /// y = y0 + h * sum_j a_j k_j over the components the stages read (not the quadratures).
+  template <std::size_t S>
+  static void stage_state(double h, const State& y0, const std::array<double, S>& a,
+                          const std::array<const State*, S>& k, State& y) {
+    auto combine = [&](int i) {
+      double sum = 0.0;
+      for (std::size_t j = 0; j < S; ++j) sum += a[j] * (*k[j])[std::size_t(i)];
+      y[std::size_t(i)] = y0[std::size_t(i)] + h * sum;
+    };
+    for (int i = 0; i < QBegin; ++i) combine(i);
+    for (int i = QEnd; i < N; ++i) combine(i);
+  }
+
   void step() {
-    static constexpr double c2 = 1. / 5, c3 = 3. / 10, c4 = 4. / 5, c5 = 8. / 9;
+    static constexpr double c2 = stage_nodes[0], c3 = stage_nodes[1], c4 = stage_nodes[2], c5 = stage_nodes[3];
     static constexpr double a21 = 1. / 5, a31 = 3. / 40, a32 = 9. / 40, a41 = 44. / 45, a42 = -56. / 15,
                             a43 = 32. / 9, a51 = 19372. / 6561, a52 = -25360. / 2187, a53 = 64448. / 6561,
                             a54 = -212. / 729, a61 = 9017. / 3168, a62 = -355. / 33, a63 = 46732. / 5247,
@@ -199,16 +230,17 @@ class Dopri5 {
       double h = std::max(std::min(h_, h_max_), h_min);
       const bool to_break = t + h >= t_break - h_min;   // this step ends on the breakpoint
       if (to_break) h = t_break - t;
-      State y, y6, y7;
+      if constexpr (detail::has_begin_step<Problem>::value) problem_.begin_step(t, h);
+      State y{}, y6, y7;
       State& k2 = k_[1]; State& k3 = k_[2]; State& k4 = k_[3]; State& k5 = k_[4]; State& k6 = k_[5];
       State& k7 = k_[6];
-      for (int i = 0; i < N; ++i) y[i] = y0[i] + h * a21 * k1[i];
+      stage_state<1>(h, y0, {a21}, {&k1}, y);
       problem_.rhs(t + c2 * h, y.data(), k2.data());
-      for (int i = 0; i < N; ++i) y[i] = y0[i] + h * (a31 * k1[i] + a32 * k2[i]);
+      stage_state<2>(h, y0, {a31, a32}, {&k1, &k2}, y);
       problem_.rhs(t + c3 * h, y.data(), k3.data());
-      for (int i = 0; i < N; ++i) y[i] = y0[i] + h * (a41 * k1[i] + a42 * k2[i] + a43 * k3[i]);
+      stage_state<3>(h, y0, {a41, a42, a43}, {&k1, &k2, &k3}, y);
       problem_.rhs(t + c4 * h, y.data(), k4.data());
-      for (int i = 0; i < N; ++i) y[i] = y0[i] + h * (a51 * k1[i] + a52 * k2[i] + a53 * k3[i] + a54 * k4[i]);
+      stage_state<4>(h, y0, {a51, a52, a53, a54}, {&k1, &k2, &k3, &k4}, y);
       problem_.rhs(t + c5 * h, y.data(), k5.data());
       for (int i = 0; i < N; ++i)
         y6[i] = y0[i] + h * (a61 * k1[i] + a62 * k2[i] + a63 * k3[i] + a64 * k4[i] + a65 * k5[i]);

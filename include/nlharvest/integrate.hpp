@@ -99,6 +99,14 @@ struct IntegrationOptions {
   }
 };
 
+namespace detail {
+/// cos + i sin of an angle: rotations compose by multiplication.
+struct Rotation {
+  double c, s;
+  Rotation operator*(const Rotation& o) const { return {c * o.c - s * o.s, c * o.s + s * o.c}; }
+};
+}  // namespace detail
+
 /// Re-usable integrator of one oscillator: reset(), then advance_to() as often as needed.
 /// Variational: also integrate the monodromy's columns (see the header comment).
 template <class Osc, bool Variational = false>
@@ -248,14 +256,51 @@ class TimeIntegrator {
     double eps;
     double w_ref;
 
-    // Dormand-Prince's last two stages share a time: their cosine and sine are computed once.
+    // cos, sin(w_ref t) at the stage times of the Dormand-Prince step under way (begin_step), and
+    // at the last time computed directly (CVODE, Dormand-Prince's first step): Newton repeats times.
+    mutable std::array<double, 5> stage_t{}, stage_c{}, stage_s{};
+    mutable double stage_w = -1.0;
     mutable double trig_t = HUGE_VAL, trig_w = 0.0, trig_c = 1.0, trig_s = 0.0;
+
+    /// The step's stage times are t + (k / 90) h (k = 18, 27, 72, 80, 90): their cosines and sines
+    /// rotate the start's by powers of exp(i w h / 90), two trigonometric calls a step instead of
+    /// five. The powers' rounding grows with the exponent (to some 90 ulp), the order of the rounding
+    /// of w t itself once t spans a few periods, and it is far below any tolerance the stepper accepts.
+    void begin_step(double t, double h) const {
+      static_assert(Explicit::stage_nodes[0] == 18 / 90.0 && Explicit::stage_nodes[1] == 27 / 90.0 &&
+                        Explicit::stage_nodes[2] == 72 / 90.0 && Explicit::stage_nodes[3] == 80 / 90.0 &&
+                        Explicit::stage_nodes[4] == 1.0,
+                    "the rotations below are the stage nodes' multiples of 1/90");
+      const double phase = w_ref * t, theta = w_ref * h / 90.0;
+      const detail::Rotation start{std::cos(phase), std::sin(phase)}, r1{std::cos(theta), std::sin(theta)};
+      const detail::Rotation r2 = r1 * r1, r8 = r2 * r2 * r2 * r2, r9 = r8 * r1, r18 = r9 * r9, r27 = r18 * r9;
+      const detail::Rotation r72 = r27 * r27 * r18, r80 = r72 * r8, r90 = r72 * r18;
+      const detail::Rotation by[5] = {r18, r27, r72, r80, r90};
+      for (int i = 0; i < 5; ++i) {
+        const detail::Rotation at = start * by[i];
+        stage_t[std::size_t(i)] = t + Explicit::stage_nodes[std::size_t(i)] * h;
+        stage_c[std::size_t(i)] = at.c;
+        stage_s[std::size_t(i)] = at.s;
+      }
+      stage_w = w_ref;
+    }
+    /// cos, sin(w_ref t): from the step's table, else computed (and kept for a repeated t).
+    void trig_at(double t, double& c, double& s) const {
+      if (w_ref == stage_w)
+        for (std::size_t i = 0; i < stage_t.size(); ++i)
+          if (t == stage_t[i]) {
+            c = stage_c[i], s = stage_s[i];
+            return;
+          }
+      if (t != trig_t || w_ref != trig_w)
+        trig_t = t, trig_w = w_ref, trig_c = std::cos(w_ref * t), trig_s = std::sin(w_ref * t);
+      c = trig_c, s = trig_s;
+    }
 
     void rhs(double t, const double* y, double* yd) const {
       const double z = y[Z_], v = y[V_];
-      if (t != trig_t || w_ref != trig_w)
-        trig_t = t, trig_w = w_ref, trig_c = std::cos(w_ref * t), trig_s = std::sin(w_ref * t);
-      const double c = trig_c, s = trig_s;
+      double c, s;
+      trig_at(t, c, s);
       const double* ls = y + LAW_STATES;
       if (phase == FrictionPhase::stuck) {
         for (int i = 0; i < size; ++i) yd[i] = 0.0;
@@ -486,9 +531,12 @@ class TimeIntegrator {
     for (int j = VARIATIONAL + 1; j < size; j += 2) y_[j] *= ratio;
   }
 
+  // The energies and Fourier sums are quadratures of the motion: the stages need not build them.
+  using Explicit = Dopri5<Problem, size, E_HARVESTED, LAW_STATES>;
+
   Problem problem_;
   IntegrationOptions options_;
-  Dopri5<Problem, size> dopri_;
+  Explicit dopri_;
   std::unique_ptr<Cvode<Problem>> cvode_;  // made when CVODE is chosen or the explicit stepper finds stiffness
   bool explicit_ = true;                 // which of the two is integrating now
   bool cvode_adams_ = false;
