@@ -95,7 +95,7 @@ class Dopri5 {
     problem_.rhs(t0, y1_.data(), k_[6].data());
     ++nfe_;
     h_ = initial_step();
-    fac_old_ = 1e-4;
+    log_fac_old_ = log_fac_floor;
     stiff_count_ = non_stiff_count_ = 0;
     stiff_ = false;
   }
@@ -147,6 +147,7 @@ class Dopri5 {
   // CVODE's budget (CVodeSetMaxNumSteps in cvode.hpp); the failures carry CVODE's flags, so
   // callers handle both integrators alike.
   static constexpr long max_steps_per_call = 200000;
+  static inline const double log_fac_floor = std::log(1e-4);  // the controller's memory of a tiny error
 
   double weight(int i, double a, double b) const { return atol_[i] + rtol_ * std::max(std::abs(a), std::abs(b)); }
 
@@ -257,11 +258,12 @@ class Dopri5 {
         err += r * r;
       }
       err = std::sqrt(err / N);
-      // PI controller (Hairer: beta = 0.04, safety 0.9, growth in [1/5, 10]).
-      const double fac11 = std::pow(err, 0.17);
+      // PI controller (Hairer: beta = 0.04, safety 0.9, growth in [1/5, 10]), in logarithms:
+      // err^0.17 / err_old^0.04 costs one log and one exp a step instead of two pow calls.
+      const double log_err = std::log(err);
       if (err <= 1.0) {
-        double fac = std::clamp(fac11 / std::pow(fac_old_, 0.04) / 0.9, 0.1, 5.0);
-        fac_old_ = std::max(err, 1e-4);
+        double fac = std::clamp(std::exp(0.17 * log_err - 0.04 * log_fac_old_) / 0.9, 0.1, 5.0);
+        log_fac_old_ = std::max(log_err, log_fac_floor);
         double h_new = h / fac;
         if (rejected) h_new = std::min(h_new, h);
         // a step cut short by a breakpoint says little about a longer one: keep the proposal
@@ -278,7 +280,7 @@ class Dopri5 {
                                    "the model returned a non-finite value); check the parameters for extreme values "
                                    "or loosen the tolerance");
       rejected = true;
-      h_ = std::isfinite(err) ? h / std::min(5.0, fac11 / 0.9) : 0.1 * h;
+      h_ = std::isfinite(err) ? h / std::min(5.0, std::exp(0.17 * log_err) / 0.9) : 0.1 * h;
     }
   }
 
@@ -387,7 +389,7 @@ class Dopri5 {
   double rtol_ = 1e-9;
   State atol_{};
   double h_max_ = HUGE_VAL;
-  double h_ = 0, h_step_ = 1, fac_old_ = 1e-4;
+  double h_ = 0, h_step_ = 1, log_fac_old_ = 0;  // log of the last accepted error (at least 1e-4)
   double t0_ = 0, t1_ = 0, t_cur_ = 0;
   State y1_{};
   std::array<State, 7> k_{};      // stages; k_[6] = f(t1_, y1_)
