@@ -291,10 +291,14 @@ template <class OfDirection>
 double tanh_blend(double s, OfDirection&& of_direction) {
   return 0.5 * (1.0 + s) * of_direction(+1) + 0.5 * (1.0 - s) * of_direction(-1);
 }
+/// tanh(x) as 1 - 2 / (exp(2 x) + 1): accurate to a few ulp of 1, the absolute accuracy the blend
+/// 0.5 (1 +- s) and the slope 1 - s^2 need, at exp's cost; std::tanh goes through expm1 for a
+/// relative accuracy near 0 that the blend cannot use. exp's overflow gives s = 1 exactly.
+inline double blend_tanh(double x) { return 1.0 - 2.0 / (std::exp(2.0 * x) + 1.0); }
 }  // namespace detail
 template <class L>
 double regularised_force(const L& law, double z, double v, double eps) {
-  return detail::tanh_blend(std::tanh(v / eps), [&](int d) { return law.slip_force(z, v, d); });
+  return detail::tanh_blend(detail::blend_tanh(v / eps), [&](int d) { return law.slip_force(z, v, d); });
 }
 /// The regularised force and its derivatives d/dz, d/dv (a Jacobian's or the variational
 /// equations' evaluation), sharing one tanh.
@@ -303,7 +307,7 @@ struct RegularisedSample {
 };
 template <class L>
 RegularisedSample regularised_sample(const L& law, double z, double v, double eps) {
-  const double s = std::tanh(v / eps);
+  const double s = detail::blend_tanh(v / eps);
   const double forward = law.slip_force(z, v, +1), backward = law.slip_force(z, v, -1);
   const double ds = (1.0 - s * s) / eps;
   RegularisedSample out;
