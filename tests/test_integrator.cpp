@@ -19,6 +19,12 @@ struct HarmonicProblem {
   void roots(double, const double* y, double* g) const { g[0] = y[0]; }
 };
 
+/// HarmonicProblem with a running integral q = int y^2 dt (q never enters the right-hand side).
+struct HarmonicWithIntegral {
+  void rhs(double, const double* y, double* yd) const { yd[0] = y[1], yd[1] = -y[0], yd[2] = y[0] * y[0]; }
+  void roots(double, const double*, double*) const {}
+};
+
 SteadyStateOptions with_stepper(Stepper stepper, FrictionTreatment friction = FrictionTreatment::exact_stick_slip()) {
   SteadyStateOptions o;
   o.integration.stepper = stepper;
@@ -53,6 +59,26 @@ TEST_CASE("Dormand-Prince: step ends, dense output and located roots match the e
   CHECK(roots == 6);  // k pi < 20 for k = 1..6
   CHECK(worst < 1e-8);
   WARN("Dormand-Prince, rtol 1e-11 over 20 s: worst error " << worst << " with " << stepper.steps() << " steps");
+}
+
+TEST_CASE("Dormand-Prince: a quadrature left out of the stage states gives the same integral as a carried state") {
+  HarmonicWithIntegral p;
+  const double atol[3] = {1e-12, 1e-12, 1e-12};
+  Dopri5<HarmonicWithIntegral, 3> carried(p, 1e-11, atol);
+  Dopri5<HarmonicWithIntegral, 3, 2, 3> quadrature(p, 1e-11, atol);
+  const double y0[3] = {0.0, 1.0, 0.0};
+  carried.reinit(0.0, y0);
+  quadrature.reinit(0.0, y0);
+  double t = 0.0, a[3], b[3], worst = 0.0;
+  for (int i = 1; i <= 200; ++i) {  // output points between step ends: the quadrature's dense output too
+    const double tout = 0.1 * i;
+    carried.advance(tout, t, a);
+    quadrature.advance(tout, t, b);
+    for (int k = 0; k < 3; ++k) CHECK(a[k] == b[k]);  // the same arithmetic on every component read
+    worst = std::max(worst, std::abs(b[2] - (0.5 * t - 0.25 * std::sin(2 * t))));  // int sin^2
+  }
+  CHECK(quadrature.steps() == carried.steps());
+  CHECK(worst < 1e-8);
 }
 
 TEST_CASE("Dormand-Prince and CVODE give the same steady states on the six paper-type models") {
