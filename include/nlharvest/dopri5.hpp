@@ -189,7 +189,6 @@ class Dopri5 {
     }
   }
 
-  /// One accepted step from (t1_, y1_); retries with smaller steps until the error test passes.
   /// y = y0 + h * sum_j a_j k_j over the components the stages read (not the quadratures).
   template <std::size_t S>
   static void stage_state(double h, const State& y0, const std::array<double, S>& a,
@@ -203,6 +202,7 @@ class Dopri5 {
     for (int i = QEnd; i < N; ++i) combine(i);
   }
 
+  /// One accepted step from (t1_, y1_); retries with smaller steps until the error test passes.
   void step() {
     static constexpr double c2 = stage_nodes[0], c3 = stage_nodes[1], c4 = stage_nodes[2], c5 = stage_nodes[3];
     static constexpr double a21 = 1. / 5, a31 = 3. / 40, a32 = 9. / 40, a41 = 44. / 45, a42 = -56. / 15,

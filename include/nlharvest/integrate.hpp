@@ -5,6 +5,8 @@
 // of samples afterwards:
 //   E_harvested, E_lost, E_stored = int f_role v dt;  E_in = int drive v dt;
 //   I_cos, I_sin = int z cos(w t), z sin(w t) dt   (w = reference frequency).
+// Dormand-Prince sums them as quadratures (dopri5.hpp): error-controlled and with dense
+// output like the motion, but left out of the stage states, which the right-hand side reads.
 //
 // Set-valued laws (Coulomb, Stribeck) are integrated either regularised
 // (sgn -> tanh(v/eps), the paper's ode45 approach) or exactly: slip phases with
