@@ -47,6 +47,7 @@
 // report the dissipation. Laws without states are untouched (state_count 0).
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <iterator>
 #include <stdexcept>
@@ -293,8 +294,12 @@ double tanh_blend(double s, OfDirection&& of_direction) {
 }
 /// tanh(x) as 1 - 2 / (exp(2 x) + 1): accurate to a few ulp of 1, the absolute accuracy the blend
 /// 0.5 (1 +- s) and the slope 1 - s^2 need, at exp's cost; std::tanh goes through expm1 for a
-/// relative accuracy near 0 that the blend cannot use. exp's overflow gives s = 1 exactly.
-inline double blend_tanh(double x) { return 1.0 - 2.0 / (std::exp(2.0 * x) + 1.0); }
+/// relative accuracy near 0 that the blend cannot use. Beyond |x| = 20 the result is +-1 in double
+/// precision; clamping there keeps exp off its slow overflow and underflow paths (NaN stays NaN).
+inline double blend_tanh(double x) {
+  x = std::min(std::max(x, -20.0), 20.0);
+  return 1.0 - 2.0 / (std::exp(2.0 * x) + 1.0);
+}
 }  // namespace detail
 template <class L>
 double regularised_force(const L& law, double z, double v, double eps) {
