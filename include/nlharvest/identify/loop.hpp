@@ -268,6 +268,7 @@ class IdentificationLoop {
   std::size_t start_count_ = 0;       // starts of the start model
   std::vector<std::size_t> deferred_; // laws with internal states held back (see gate_memory_laws)
   std::string memory_verdict_;        // what the start model's residual surface says of memory
+  bool memory_admitted_by_surface_ = false;  // laws with states are candidates because that surface shows memory
   // Trials by (current model, pinned parameters, candidate): a fit is a deterministic function of
   // these and the data set, so a round that meets the same ones again reuses them.
   std::map<std::string, std::vector<Trial>> trial_cache_;
@@ -315,8 +316,28 @@ class IdentificationLoop {
         out_.notes.push_back(give_up_note());
         break;
       }
+      regate_memory_laws(round, current);
     }
     return added;
+  }
+  /// Laws with internal states admitted by the start model's residual stay candidates only while
+  /// the current model's residual still shows memory: what looked like memory may have been the
+  /// effect just added (a steep force read in coarse cells). Held back again, they are still tried
+  /// after the other rounds if those leave the residual unexplained.
+  void regate_memory_laws(int round, const FittedModel<Model>& current) {
+    if (!memory_admitted_by_surface_) return;
+    const ResidualSurface surface = residual_surface(current.model, d_, ee_);
+    if (surface_shows_memory(surface)) return;
+    memory_admitted_by_surface_ = false;
+    std::vector<std::size_t> kept;
+    for (std::size_t c : candidates_) (Model::has_states(c) ? deferred_ : kept).push_back(c);
+    candidates_ = kept;
+    if (deferred_.empty()) return;
+    memory_verdict_ = "the residual after round " + std::to_string(round) + " shows no memory (the travel since the "
+                      "last velocity reversal explains " + detail::num_text(100 * surface.history_share) +
+                      "% of the scatter in the cells of its residual surface)";
+    out_.notes.push_back("held back again: " + deferred_names() + " (laws with internal states; " + memory_verdict_ + ")");
+    say(out_.notes.back());
   }
   /// The start-failure test (check_fit_failure) on a model of the loop.
   bool fit_failing(const FittedModel<Model>& fm) const { return start_error(fm) > o_.start_failure_nrmse; }
@@ -337,6 +358,7 @@ class IdentificationLoop {
                       "threshold " + detail::num_text(100 * surface.options.memory_share) + "%, by chance " +
                       detail::num_text(100 * surface.history_chance) + "%)";
     if (o_.memory_laws == ML::always || (memory && o_.memory_laws == ML::when_needed)) {
+      memory_admitted_by_surface_ = o_.memory_laws == ML::when_needed;
       out_.notes.push_back(std::string("laws with internal states are candidates") +
                            (o_.memory_laws == ML::always ? " (always, by the options); " : ": ") + memory_verdict_);
       return;
@@ -1067,7 +1089,8 @@ class IdentificationLoop {
                             "are candidates from the first round when the start model's residual depends on the travel "
                             "since the last velocity reversal (at least " +
            detail::num_text(100 * ResidualSurfaceOptions{}.memory_share) +
-           "% of the scatter inside the cells of its residual surface, and 5 times what chance gives); otherwise "
+           "% of the scatter inside the cells of its residual surface, and 5 times what chance gives), and stay "
+           "candidates while the residual after each accepted round still does; otherwise, or once held back again, "
            "they are tried, in further rounds, only if the rounds without them leave the residual unexplained; "
            "when after a round the model still explains less than half of the output variance (the failure test "
            "above), the loop stops there and laws with internal states are not tried; a candidate met again on the "
