@@ -329,9 +329,7 @@ class IdentificationLoop {
     const ResidualSurface surface = residual_surface(current.model, d_, ee_);
     if (surface_shows_memory(surface)) return;
     memory_admitted_by_surface_ = false;
-    std::vector<std::size_t> kept;
-    for (std::size_t c : candidates_) (Model::has_states(c) ? deferred_ : kept).push_back(c);
-    candidates_ = kept;
+    hold_back_memory_laws();
     if (deferred_.empty()) return;
     memory_verdict_ = "the residual after round " + std::to_string(round) + " shows no memory (the travel since the "
                       "last velocity reversal explains " + detail::num_text(100 * surface.history_share) +
@@ -363,14 +361,18 @@ class IdentificationLoop {
                            (o_.memory_laws == ML::always ? " (always, by the options); " : ": ") + memory_verdict_);
       return;
     }
-    std::vector<std::size_t> kept;
-    for (std::size_t c : candidates_) (Model::has_states(c) ? deferred_ : kept).push_back(c);
-    candidates_ = kept;
+    hold_back_memory_laws();
     if (o_.memory_laws == ML::never && !deferred_.empty()) {
       out_.notes.push_back("not tried: " + deferred_names() + " (laws with internal states; never, by the options; " +
                            memory_verdict_ + ")");
       deferred_.clear();
     }
+  }
+  /// Moves the laws with internal states from the candidates to the held-back list.
+  void hold_back_memory_laws() {
+    std::vector<std::size_t> kept;
+    for (std::size_t c : candidates_) (Model::has_states(c) ? deferred_ : kept).push_back(c);
+    candidates_ = kept;
   }
   /// After the rounds without them: the held-back laws with internal states become candidates
   /// when the residual is still unexplained (true: more rounds are due).
