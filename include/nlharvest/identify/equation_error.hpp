@@ -30,8 +30,10 @@ namespace detail {
 /// Force columns of laws with internal states by key (the data and the law's parameter values, see
 /// law_force_column): each is an integration along the records, and the fits meet the same values
 /// again (a candidate's add and replace trials screen the same grid from the same amplitudes). A
-/// column is a deterministic function of its key, so a hit changes no result. At most `budget`
-/// numbers are held, the oldest dropped first; a copy starts empty; safe on several threads.
+/// column is a deterministic function of its key, so a hit changes no result. Each column keeps the
+/// substep counts its integration took on each track (the steps its finite-difference neighbours
+/// are integrated on). At most `budget` numbers are held, the oldest dropped first; a copy starts
+/// empty; safe on several threads.
 class ColumnCache {
  public:
   ColumnCache() = default;
@@ -41,35 +43,52 @@ class ColumnCache {
     columns_.clear(), order_.clear(), held_ = 0;
     return *this;
   }
-  bool find(const std::string& key, Eigen::VectorXd& column) const {
+  struct Entry {
+    Eigen::VectorXd column;
+    std::vector<StateSteps> steps;   // per track
+    std::size_t size() const {       // in doubles
+      std::size_t n = std::size_t(column.size());
+      for (const StateSteps& s : steps) n += s.size() / 4;
+      return n;
+    }
+  };
+  bool find(const std::string& key, Entry& entry) const {
     std::lock_guard<std::mutex> lock(mutex_);
     const auto hit = columns_.find(key);
     if (hit == columns_.end()) return false;
-    column = hit->second;
+    entry = hit->second;
     return true;
   }
-  void store(const std::string& key, const Eigen::VectorXd& column) const {
+  void store(const std::string& key, const Entry& entry) const {
     std::lock_guard<std::mutex> lock(mutex_);
-    if (std::size_t(column.size()) > budget || !columns_.emplace(key, column).second) return;
+    if (entry.size() > budget || !columns_.emplace(key, entry).second) return;
     order_.push_back(key);
-    held_ += std::size_t(column.size());
+    held_ += entry.size();
     while (held_ > budget) {
-      held_ -= std::size_t(columns_.at(order_.front()).size());
+      held_ -= columns_.at(order_.front()).size();
       columns_.erase(order_.front());
       order_.pop_front();
     }
   }
 
  private:
-  static constexpr std::size_t budget = std::size_t(1) << 23;   // numbers (64 MB)
+  static constexpr std::size_t budget = std::size_t(1) << 23;   // doubles (64 MB)
   mutable std::mutex mutex_;
-  mutable std::map<std::string, Eigen::VectorXd> columns_;
+  mutable std::map<std::string, Entry> columns_;
   mutable std::deque<std::string> order_;
   mutable std::size_t held_ = 0;
 };
 }  // namespace detail
 
-/// Samples used by the equation error: a decimated subset of segments, edges skipped.
+/// Force of a law with internal states at every sample, and the substep counts its states took
+/// on each track.
+struct StateColumn {
+  Eigen::VectorXd force;
+  std::vector<StateSteps> steps;
+};
+
+/// Samples used by the equation error: a decimated subset of segments, edges skipped. Samples and
+/// tracks are fixed once made: the column cache is keyed by their fingerprint, taken then.
 struct EquationErrorData {
   struct Sample {
     std::size_t record, index;
@@ -84,8 +103,25 @@ struct EquationErrorData {
   };
   std::vector<Sample> samples;
   std::vector<Track> tracks;
+  std::uint64_t fingerprint = 0;       // FNV-1a of the samples' places and the tracks
   detail::ColumnCache state_columns;   // the laws with internal states' columns (law_force_column)
 };
+
+namespace detail {
+/// FNV-1a of the samples' places and of the tracks' motion: what the columns of laws with internal
+/// states depend on in `data`.
+inline std::uint64_t fingerprint(const EquationErrorData& data) {
+  std::uint64_t hash = 1469598103934665603ull;
+  const auto mix = [&](const void* p, std::size_t n) {
+    for (std::size_t i = 0; i < n; ++i) hash = (hash ^ static_cast<const unsigned char*>(p)[i]) * 1099511628211ull;
+  };
+  for (const auto& s : data.samples) mix(&s.track, sizeof s.track), mix(&s.index, sizeof s.index);
+  for (const auto& tr : data.tracks)
+    for (const std::vector<double>* x : {&tr.t, &tr.z, &tr.v}) mix(x->data(), x->size() * sizeof(double));
+  return hash;
+}
+
+}  // namespace detail
 
 /// Drive force at sample i of record r: -m a_base (base-driven) or the force (force-driven), filtered.
 inline double drive_force(const DataSet& d, std::size_t r, std::size_t i) {
@@ -133,27 +169,22 @@ inline EquationErrorData equation_error_data(const DataSet& d, const std::vector
       if (std::abs(p.v[i]) > 3.0 * p.noise_v)
         out.samples.push_back({s.record, i, p.z[i], p.v[i], p.a[i], drive_force(d, s.record, i), w, track});
   }
+  out.fingerprint = detail::fingerprint(out);
   return out;
 }
 
 namespace detail {
-/// What a column of law `law` depends on, bit for bit: the samples and tracks of `data` (hashed),
-/// whether the law is active, and its parameter values.
+/// What a column of law `law` depends on, bit for bit: the samples and tracks of `data` (their
+/// fingerprint and counts), whether the law is active, and its parameter values.
 template <class Model>
 std::string state_column_key(const Model& model, std::size_t law, const EquationErrorData& data) {
-  std::uint64_t hash = 1469598103934665603ull;   // FNV-1a
-  const auto mix = [&](const void* p, std::size_t n) {
-    for (std::size_t i = 0; i < n; ++i) hash = (hash ^ static_cast<const unsigned char*>(p)[i]) * 1099511628211ull;
-  };
-  for (const auto& s : data.samples) mix(&s.track, sizeof s.track), mix(&s.index, sizeof s.index);
-  for (const auto& tr : data.tracks)
-    for (const std::vector<double>* x : {&tr.t, &tr.z, &tr.v}) mix(x->data(), x->size() * sizeof(double));
-  std::vector<double> key{double(law), double(data.samples.size()), model.active(law) ? 1.0 : 0.0};
+  std::vector<double> key{double(law), double(data.samples.size()), double(data.tracks.size()),
+                          model.active(law) ? 1.0 : 0.0};
   const auto info = model.parameters();
   const auto p = model.values();
   for (std::size_t j = 0; j < info.size(); ++j)
     if (info[j].law == int(law)) key.push_back(p[j]);
-  std::string out(reinterpret_cast<const char*>(&hash), sizeof hash);
+  std::string out(reinterpret_cast<const char*>(&data.fingerprint), sizeof data.fingerprint);
   out.append(reinterpret_cast<const char*>(key.data()), key.size() * sizeof(double));
   return out;
 }
@@ -161,26 +192,40 @@ std::string state_column_key(const Model& model, std::size_t law, const Equation
 
 /// Force of law `law` at every sample (0 when inactive). A law with internal states has them
 /// integrated along each record's filtered motion from its start (IdentifiedModel::law_force_along),
-/// so its force is the one the measured history gives, not the steady-sliding value.
+/// so its force is the one the measured history gives, not the steady-sliding value; its substep
+/// counts go to `column.steps`. With `given` (the counts of another column of the same data), the
+/// states are integrated on those steps: a finite-difference neighbour of that column.
 template <class Model>
-Eigen::VectorXd law_force_column(const Model& model, std::size_t law, const EquationErrorData& data) {
-  Eigen::VectorXd f(Eigen::Index(data.samples.size()));
+StateColumn law_state_column(const Model& model, std::size_t law, const EquationErrorData& data,
+                             const std::vector<StateSteps>* given = nullptr) {
+  StateColumn out{Eigen::VectorXd(Eigen::Index(data.samples.size())), {}};
   if (!Model::has_states(law)) {
     for (std::size_t i = 0; i < data.samples.size(); ++i)
-      f[Eigen::Index(i)] = model.law_force(law, data.samples[i].z, data.samples[i].v);
-    return f;
+      out.force[Eigen::Index(i)] = model.law_force(law, data.samples[i].z, data.samples[i].v);
+    return out;
   }
-  const std::string key = detail::state_column_key(model, law, data);
-  if (data.state_columns.find(key, f)) return f;
+  const std::string key = given ? std::string() : detail::state_column_key(model, law, data);
+  detail::ColumnCache::Entry hit;
+  if (!given && data.state_columns.find(key, hit)) return {std::move(hit.column), std::move(hit.steps)};
   std::vector<std::vector<double>> along(data.tracks.size());
+  out.steps.resize(data.tracks.size());
   for (std::size_t i = 0; i < data.samples.size(); ++i) {
     const auto& s = data.samples[i];
     const EquationErrorData::Track& tr = data.tracks.at(s.track);
-    if (along[s.track].empty()) along[s.track] = model.law_force_along(law, tr.t, tr.z, tr.v);
-    f[Eigen::Index(i)] = along[s.track].at(s.index);
+    if (along[s.track].empty())
+      along[s.track] = model.law_force_along(law, tr.t, tr.z, tr.v,
+                                             given && !given->at(s.track).empty() ? &given->at(s.track) : nullptr,
+                                             &out.steps[s.track]);
+    out.force[Eigen::Index(i)] = along[s.track].at(s.index);
   }
-  data.state_columns.store(key, f);
-  return f;
+  if (!given) data.state_columns.store(key, {out.force, out.steps});
+  return out;
+}
+
+/// Force of law `law` at every sample (law_state_column without its steps).
+template <class Model>
+Eigen::VectorXd law_force_column(const Model& model, std::size_t law, const EquationErrorData& data) {
+  return law_state_column(model, law, data).force;
 }
 
 /// Unweighted force residual e_i = drive - M a - sum f of the model at every sample (laws with
@@ -188,7 +233,7 @@ Eigen::VectorXd law_force_column(const Model& model, std::size_t law, const Equa
 /// `state_columns`, their columns are kept there by law index).
 template <class Model>
 Eigen::VectorXd force_residual(const Model& model, const EquationErrorData& data,
-                               std::map<std::size_t, Eigen::VectorXd>* state_columns = nullptr) {
+                               std::map<std::size_t, StateColumn>* state_columns = nullptr) {
   Eigen::VectorXd e(Eigen::Index(data.samples.size()));
   for (std::size_t i = 0; i < data.samples.size(); ++i) {
     const auto& s = data.samples[i];
@@ -197,8 +242,8 @@ Eigen::VectorXd force_residual(const Model& model, const EquationErrorData& data
   if (state_columns) state_columns->clear();
   for (std::size_t law = 0; law < Model::law_count; ++law) {
     if (!Model::has_states(law) || !model.active(law)) continue;
-    Eigen::VectorXd column = law_force_column(model, law, data);
-    e -= column;
+    StateColumn column = law_state_column(model, law, data);
+    e -= column.force;
     if (state_columns) (*state_columns)[law] = std::move(column);
   }
   return e;
@@ -228,7 +273,7 @@ struct EquationErrorProblem {
   // asks for the Jacobian where it last evaluated the residual, and each column is an
   // integration along the records.
   mutable std::vector<double> last_values{};
-  mutable std::map<std::size_t, Eigen::VectorXd> last_state_columns{};
+  mutable std::map<std::size_t, StateColumn> last_state_columns{};
 
   Model with(const Eigen::VectorXd& q) const { return with_free_values(base, free, q); }
   Eigen::VectorXd start() const { return free_values(base, free); }
@@ -242,7 +287,7 @@ struct EquationErrorProblem {
     const std::size_t N = data->samples.size();
     J.resize(Eigen::Index(N), Eigen::Index(free.size()));
     const Model m0 = with(q);
-    std::map<std::size_t, Eigen::VectorXd> at_q;   // each law's force at q, computed once
+    std::map<std::size_t, StateColumn> at_q;   // each law's force at q, computed once
     if (m0.values() == last_values) at_q = last_state_columns;
     for (std::size_t k = 0; k < free.size(); ++k) {
       const ModelParameter& par = info[free[k]];
@@ -257,10 +302,12 @@ struct EquationErrorProblem {
       if (par.bound != Bound::any && x - h < 0) q1[Eigen::Index(k)] = x + h; else q1[Eigen::Index(k)] = x + h;
       const Model m1 = with(q1);
       const std::size_t law = std::size_t(par.law);
-      if (!at_q.count(law)) at_q[law] = law_force_column(m0, law, *data);
-      const Eigen::VectorXd f1 = law_force_column(m1, law, *data);
+      if (!at_q.count(law)) at_q[law] = law_state_column(m0, law, *data);
+      // on the steps of the column at q, so that the difference is the parameter's effect alone
+      const StateColumn& base = at_q[law];
+      const Eigen::VectorXd f1 = law_state_column(m1, law, *data, &base.steps).force;
       for (std::size_t i = 0; i < N; ++i)
-        J(Eigen::Index(i), Eigen::Index(k)) = -(f1[Eigen::Index(i)] - at_q[law][Eigen::Index(i)]) / h * data->samples[i].weight;
+        J(Eigen::Index(i), Eigen::Index(k)) = -(f1[Eigen::Index(i)] - base.force[Eigen::Index(i)]) / h * data->samples[i].weight;
     }
   }
 };

@@ -8,6 +8,8 @@
 #include <Eigen/Dense>
 
 #include <algorithm>
+#include <array>
+#include <cstdint>
 #include <cmath>
 #include <iterator>
 #include <limits>
@@ -126,45 +128,112 @@ struct ModelParameter {
   bool shape = false;
 };
 
+/// The substep counts of a law's state integration along a record, one per sample interval
+/// (entry k: the interval ending at sample k). A finite-difference column of the equation error
+/// is integrated on the counts of the point it differs from, so that the difference is the
+/// parameter's effect alone and not also a change of steps.
+using StateSteps = std::vector<std::uint16_t>;
+
 namespace detail {
-/// One implicit substep of a law's states: s1 = s + h ((1 - theta) f0 + theta f(z1, v1, s1)), by Newton
-/// from s1 = s, where f1 is the rate. The iteration matrix (J and lu, the factors of I - theta h J) is
-/// kept across substeps and refreshed at the current iterate only when an iteration does not contract
-/// by 4x: a law's Jacobian can cost several times its rate (a Stribeck curve's exponentials), and an
-/// older one converges to the same states.
-template <class Rate, class Vec, class Mat>
-Vec implicit_substep(const Rate& rate, double z1, double v1, const Vec& s, const Vec& f0, double h, double theta,
-                     Vec f1, Mat& J, Eigen::PartialPivLU<Mat>& lu) {
-  Vec s1 = s;
+/// The scale of each state along a sampled motion: the largest |sliding state| over the samples
+/// (every 16th), floored at a millionth of the largest state's. A state's absolute error
+/// tolerance is the relative tolerance times its scale.
+template <int n, class L>
+Eigen::Matrix<double, n, 1> state_scales(const L& law, const std::vector<double>& z, const std::vector<double>& v) {
+  Eigen::Matrix<double, n, 1> scale = Eigen::Matrix<double, n, 1>::Zero(), s;
+  for (std::size_t k = 0; k < z.size(); k += 16) {
+    law.sliding_state(z[k], v[k], s.data());
+    scale = scale.cwiseMax(s.cwiseAbs());
+  }
+  const double largest = scale.maxCoeff();
+  return scale.cwiseMax(largest > 0.0 ? 1e-6 * largest : 1.0);
+}
+
+/// Newton's matrix for the SDIRK's stages: the states' Jacobian J, kept across stages, substeps
+/// and intervals (a law's Jacobian can cost several times its rate), and the factors of I - a J,
+/// recomputed when J is refreshed or the substep changes.
+template <int n>
+struct StageMatrix {
+  using Mat = Eigen::Matrix<double, n, n>;
+  Mat J = Mat::Zero();
+  Eigen::PartialPivLU<Mat> lu;
+  double a = std::numeric_limits<double>::quiet_NaN();
+  void factor(double a_new) {
+    if (a_new == a) return;
+    a = a_new;
+    lu.compute(Mat::Identity() - a * J);
+  }
+};
+
+/// A stage of the SDIRK: Y = base + a f(z, v, Y), by simplified Newton from y (solved in place;
+/// f becomes the rate there). Solved when the stage equation's residual is below 1e-10 of the
+/// states' scale: a test of the equation itself, which a poor Newton matrix cannot pass by taking
+/// small steps. J is refreshed at the iterate when the residual falls by less than 20x. False
+/// when the residual stops falling or 12 iterations do not solve it: the caller then takes
+/// smaller substeps.
+template <class Rate, class Vec, int n>
+bool sdirk_stage(const Rate& rate, double z, double v, const Vec& base, double a, Vec& y, Vec& f,
+                 StageMatrix<n>& m, const Vec& scale) {
   double last = std::numeric_limits<double>::infinity();
   bool refresh = false;
-  for (int it = 0; it < 24; ++it) {
-    if (it > 0) {
-      rate(z1, v1, s1, f1, refresh ? &J : nullptr);
-      if (refresh) lu.compute(Mat::Identity() - theta * h * J);
-    }
-    const Vec step = lu.solve(s1 - s - h * ((1.0 - theta) * f0 + theta * f1));
-    s1 -= step;
-    const double size = step.cwiseAbs().maxCoeff();
-    if (size <= 1e-14 * (s1.cwiseAbs().maxCoeff() + 1e-300)) break;
-    refresh = size > 0.25 * last;
+  m.factor(a);
+  for (int it = 0; it < 12; ++it) {
+    rate(z, v, y, f, refresh ? &m.J : nullptr);
+    if (refresh) m.a = std::numeric_limits<double>::quiet_NaN(), m.factor(a);
+    const Vec residual = y - base - a * f;
+    const double size = residual.cwiseQuotient(scale).cwiseAbs().maxCoeff();
+    if (size <= 1e-10) return true;
+    if (!(size < last)) return false;   // not falling (or not finite)
+    refresh = size > 0.05 * last;
     last = size;
+    y -= m.lu.solve(residual);
   }
-  return s1;
+  return false;
+}
+
+/// `count` equal substeps of Alexander's 2-stage SDIRK (order 2, L-stable, stiffly accurate) over
+/// one sample interval, z and v linear in it; `f` is the states' rate at s on entry, and at the
+/// new s on return (each stage's Newton starts from the state the previous rate predicts). Returns
+/// the largest error ratio: the embedded first-order estimate g h (f2 - f1), filtered by
+/// (I - g h J)^-1 so it stays bounded where the states are stiff, over the tolerance `tol`;
+/// infinity when a stage's Newton failed.
+template <class Rate, class Vec, int n>
+double sdirk_interval(const Rate& rate, const double* z, const double* v, double span, int count, Vec& s,
+                      Vec& f, StageMatrix<n>& m, const Vec& scale, const Vec& tol) {
+  const double g = 1.0 - std::sqrt(0.5), h = span / count, a = g * h;
+  const auto at = [&](double x) { return std::array<double, 2>{z[0] + x * (z[1] - z[0]), v[0] + x * (v[1] - v[0])}; };
+  double ratio = 0.0;
+  for (int q = 0; q < count; ++q) {
+    const auto [z1, v1] = at((q + g) / count);
+    const auto [z2, v2] = at(double(q + 1) / count);
+    Vec y1 = s + a * f, f1;
+    if (!sdirk_stage(rate, z1, v1, s, a, y1, f1, m, scale)) return std::numeric_limits<double>::infinity();
+    const Vec base = s + (1.0 - g) * h * f1;
+    Vec y2 = base + a * f1;
+    if (!sdirk_stage(rate, z2, v2, base, a, y2, f, m, scale)) return std::numeric_limits<double>::infinity();
+    const Vec error = m.lu.solve(a * (f - f1));   // g h (f2 - f1), filtered
+    ratio = std::max(ratio, error.cwiseQuotient(tol).cwiseAbs().maxCoeff());
+    s = y2;
+  }
+  return ratio;
 }
 
 /// Adds to F the force of a law with internal states along a sampled motion (z_k, v_k at t_k,
 /// z and v linear in between), its states integrated from rest at the first sample: inverse
 /// dynamics of friction with memory needs the state history, not the steady-sliding force.
-/// Trapezoidal rule (second order) on substeps of at most half the states' time constant;
-/// backward Euler (L-stable) where 64 substeps cannot get there (a near-Coulomb law sliding).
+/// Each sample interval takes as many equal SDIRK substeps as its error estimate needs (relative
+/// tolerance 3e-3 of each state's scale): one where the states slide on their quasi-steady
+/// branch, many through a velocity reversal. With `given`, the counts are those (no control);
+/// with `taken`, the counts used are stored there.
 template <class L>
 void add_force_along(const L& law, const std::vector<double>& t, const std::vector<double>& z, const std::vector<double>& v,
-                     std::vector<double>& F) {
+                     std::vector<double>& F, const StateSteps* given = nullptr, StateSteps* taken = nullptr) {
   constexpr int n = L::state_count;
+  constexpr int most = 4096;   // substeps per interval
   using Vec = Eigen::Matrix<double, n, 1>;
   using Mat = Eigen::Matrix<double, n, n>;
-  Vec s, ds, dz_, dv_;
+  if (given && given->size() != t.size()) throw InvalidParameter("add_force_along: step counts of another record");
+  Vec dz_, dv_;
   double d_ds[n * n];
   const auto rate = [&](double zz, double vv, const Vec& x, Vec& f, Mat* jac) {
     law.state_derivative(zz, vv, x.data(), f.data());
@@ -172,33 +241,36 @@ void add_force_along(const L& law, const std::vector<double>& t, const std::vect
     law.state_jacobian(zz, vv, x.data(), dz_.data(), dv_.data(), d_ds);
     for (int i = 0; i < n; ++i) for (int j = 0; j < n; ++j) (*jac)(i, j) = d_ds[i * n + j];
   };
+  const Vec scale = state_scales<n>(law, z, v), tol = 3e-3 * scale;
+  if (taken) taken->assign(t.size(), 0);
+  Vec s, f;
   law.rest_state(s.data());
   if (!t.empty()) F[0] += law.force(z[0], v[0], s.data());
-  Vec rate_start;   // the rate at the interval's start (the first substep's f0)
-  Mat J, J_end;     // the Jacobian at the interval's start and end, at the states at its start
-  Eigen::PartialPivLU<Mat> lu;
+  StageMatrix<n> matrix;
+  if (t.size() > 1) rate(z[0], v[0], s, f, &matrix.J);
+  int count = 1;
   for (std::size_t k = 1; k < t.size(); ++k) {
-    const double span = t[k] - t[k - 1];
-    // the states' rate (the Jacobian's largest entry) at both ends of the interval
-    rate(z[k - 1], v[k - 1], s, rate_start, &J);
-    double stiff = J.cwiseAbs().maxCoeff();
-    rate(z[k], v[k], s, ds, &J_end);
-    stiff = span * std::max(stiff, J_end.cwiseAbs().maxCoeff());
-    const int steps = int(std::clamp(std::ceil(stiff / 0.5), 1.0, 64.0));
-    const double h = span / steps, theta = stiff / steps <= 1.0 ? 0.5 : 1.0;
-    J = J_end;   // Newton's matrix starts where the stiffness estimate's second point was
-    lu.compute(Mat::Identity() - theta * h * J);
-    for (int q = 0; q < steps; ++q) {
-      const double a0 = double(q) / steps, a1 = double(q + 1) / steps;
-      const double z1 = z[k - 1] + a1 * (z[k] - z[k - 1]), v1 = v[k - 1] + a1 * (v[k] - v[k - 1]);
-      Vec f0 = Vec::Zero(), f1;
-      if (q == 0) f0 = rate_start;   // the same point as the stiffness estimate's first
-      else if (theta < 1.0) rate(z[k - 1] + a0 * (z[k] - z[k - 1]), v[k - 1] + a0 * (v[k] - v[k - 1]), s, f0, nullptr);
-      if (steps == 1 && z1 == z[k] && v1 == v[k]) f1 = ds;
-      else rate(z1, v1, s, f1, nullptr);
-      s = implicit_substep(rate, z1, v1, s, f0, h, theta, f1, J, lu);
+    double ratio = 0.0;
+    Vec next = s, f_next = f;
+    if (given) count = std::max<int>(1, (*given)[k]);
+    for (;;) {
+      next = s, f_next = f;
+      ratio = sdirk_interval(rate, &z[k - 1], &v[k - 1], t[k] - t[k - 1], count, next, f_next, matrix, scale, tol);
+      // given counts are kept unless Newton fails on them (a point far from the one that took them)
+      if (count >= most || ratio <= 1.0 || (given && ratio < std::numeric_limits<double>::infinity())) break;
+      if (ratio == std::numeric_limits<double>::infinity()) {   // Newton failed: half the substep, its matrix from here
+        rate(z[k - 1], v[k - 1], s, f, &matrix.J);
+        matrix.a = std::numeric_limits<double>::quiet_NaN();
+        count = std::min(most, 2 * count);
+      } else {   // error ~ h^2
+        count = std::min(most, std::max(2 * count, int(std::ceil(1.2 * count * std::sqrt(ratio)))));
+      }
     }
+    s = next, f = f_next;
+    if (taken) (*taken)[k] = std::uint16_t(count);
     F[k] += law.force(z[k], v[k], s.data());
+    // the next interval starts from what this one needed (error ~ h^2), at most 4x fewer
+    if (!given) count = std::clamp(int(std::ceil(1.25 * count * std::sqrt(ratio))), std::max(1, count / 4), most);
   }
 }
 }  // namespace detail
@@ -337,21 +409,24 @@ class IdentifiedModel {
   /// Force of law i along a sampled motion (as total_force_along does it; 0 when inactive): the
   /// one place a law's force along a record is computed, by inverse dynamics, equation error
   /// and the residual surface alike.
+  /// `given` and `taken`: the substep counts of a law with internal states (detail::add_force_along).
   std::vector<double> law_force_along(std::size_t i, const std::vector<double>& t, const std::vector<double>& z,
-                                      const std::vector<double>& v) const {
+                                      const std::vector<double>& v, const StateSteps* given = nullptr,
+                                      StateSteps* taken = nullptr) const {
     std::vector<double> F(t.size(), 0.0);
-    add_law_force_along(i, t, z, v, F);
+    add_law_force_along(i, t, z, v, F, given, taken);
     return F;
   }
   /// F += the force of law i along the sampled motion.
   void add_law_force_along(std::size_t i, const std::vector<double>& t, const std::vector<double>& z,
-                           const std::vector<double>& v, std::vector<double>& F) const {
+                           const std::vector<double>& v, std::vector<double>& F, const StateSteps* given = nullptr,
+                           StateSteps* taken = nullptr) const {
     if (z.size() != t.size() || v.size() != t.size() || F.size() != t.size())
       throw InvalidParameter("law_force_along: t, z, v (and the force) differ in length");
     visit_law(i, [&](const auto& law) {
       if (!law.active) return;
       if constexpr (has_states_v<std::decay_t<decltype(law)>>) {
-        detail::add_force_along(law, t, z, v, F);
+        detail::add_force_along(law, t, z, v, F, given, taken);
       } else {
         for (std::size_t k = 0; k < t.size(); ++k) F[k] += exact_force(law, z[k], v[k]);
       }
