@@ -4,5 +4,6 @@ foreach(source ${NLH_BENCH_SOURCES})
   get_filename_component(name ${source} NAME_WE)
   add_executable(${name} ${source})
   target_link_libraries(${name} PRIVATE nlh_app_support)
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests)   # tests/support/: shared references
   target_compile_options(${name} PRIVATE ${NLH_WARNINGS})
 endforeach()

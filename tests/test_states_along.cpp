@@ -7,51 +7,16 @@
 
 #include <nlharvest/nlharvest.hpp>
 
+#include "support/states_along.hpp"
+
 #include <cmath>
 #include <numeric>
 #include <vector>
 
 using namespace nlh;
+using namespace nlh::test;
 
 namespace {
-
-struct Motion {
-  std::vector<double> t, z, v;
-};
-
-// Two tones, sampled at fs: reversals of both sharpness kinds (slow and fast).
-Motion two_tones(double fs, double duration, double amplitude, double f1, double f2) {
-  Motion m;
-  const double w1 = 2 * M_PI * f1, w2 = 2 * M_PI * f2;
-  for (int k = 0; k <= int(duration * fs); ++k) {
-    const double t = k / fs;
-    m.t.push_back(t);
-    m.z.push_back(amplitude * (std::sin(w1 * t) + 0.2 * std::sin(w2 * t + 0.4)));
-    m.v.push_back(amplitude * (w1 * std::cos(w1 * t) + 0.2 * w2 * std::cos(w2 * t + 0.4)));
-  }
-  return m;
-}
-
-// The force along the motion from `substeps` fixed SDIRK steps per sample interval.
-template <class L>
-std::vector<double> reference_force(const L& law, const Motion& m, int substeps) {
-  StateStepper<L> stepper(law);
-  typename StateStepper<L>::States s;
-  typename StateStepper<L>::Sensitivity S{};
-  law.rest_state(s.data());
-  std::vector<double> F(m.t.size());
-  F[0] = law.force(m.z[0], m.v[0], s.data());
-  for (std::size_t k = 1; k < m.t.size(); ++k) {
-    const double t0 = m.t[k - 1], span = m.t[k] - t0;
-    const auto motion = [&](double t) {
-      const double a = (t - t0) / span;
-      return std::array<double, 2>{m.z[k - 1] + a * (m.z[k] - m.z[k - 1]), m.v[k - 1] + a * (m.v[k] - m.v[k - 1])};
-    };
-    for (int q = 0; q < substeps; ++q) stepper.step(motion, t0 + q * span / substeps, span / substeps, s, S);
-    F[k] = law.force(m.z[k], m.v[k], s.data());
-  }
-  return F;
-}
 
 template <class L>
 std::vector<double> force_along(const L& law, const Motion& m, const StateSteps* given = nullptr,
@@ -84,7 +49,7 @@ L law_with_scale(double scale) {
 
 TEST_CASE("states along a sampled motion match a fine fixed-step reference to 1% rms, for every law with states") {
   // travel per sample 0.02x (smooth) and 20x (stiff: the states relax within a sample) the law's scales
-  const Motion slow = two_tones(1000, 8, 1.0, 0.3, 1.1);
+  const Motion slow = two_tones("slow", 1000, 8, 1.0, 0.3, 1.1);
   for_each_law_type<filter_t<AllLaws, with_states>>([&](auto tag) {
     using L = typename decltype(tag)::type;
     for (double scale : {0.3, 3e-4}) {
@@ -107,7 +72,7 @@ TEST_CASE("states along a motion: the friction fits of the EMPS record, on a 1 k
   maxwell.fc = 20, maxwell.z_ps = 2e-5;
   DahlFriction dahl;
   dahl.fc = 20.4, dahl.z_ps = 4.7e-6;
-  for (const Motion& m : {two_tones(1000, 10, 0.1, 0.3, 1.1), two_tones(200, 10, 2e-3, 5, 13)}) {
+  for (const Motion& m : {two_tones("1 kHz", 1000, 10, 0.1, 0.3, 1.1), two_tones("200 Hz", 200, 10, 2e-3, 5, 13)}) {
     INFO(m.t.size() << " samples");
     CHECK(relative_rms(force_along(lugre, m), reference_force(lugre, m, 400)) < 1e-2);
     CHECK(relative_rms(force_along(maxwell, m), reference_force(maxwell, m, 200)) < 1e-2);
@@ -116,7 +81,7 @@ TEST_CASE("states along a motion: the friction fits of the EMPS record, on a 1 k
 }
 
 TEST_CASE("states along a motion: given step counts reproduce the run that took them, and keep differences smooth") {
-  const Motion m = two_tones(1000, 5, 0.1, 0.3, 1.1);
+  const Motion m = two_tones("1 kHz", 1000, 5, 0.1, 0.3, 1.1);
   LuGreFriction law;
   law.fc = 10, law.fs_excess = 16, law.vs = 0.01, law.z_ps = 1e-5, law.sigma1 = 50;
   StateSteps steps;
