@@ -159,7 +159,9 @@ struct StageMatrix {
   Eigen::PartialPivLU<Mat> lu;
   double a = std::numeric_limits<double>::quiet_NaN();
   void factor(double a_new) {
-    if (a_new == a) return;
+    if (a_new != a) refactor(a_new);
+  }
+  void refactor(double a_new) {
     a = a_new;
     lu.compute(Mat::Identity() - a * J);
   }
@@ -179,7 +181,7 @@ bool sdirk_stage(const Rate& rate, double z, double v, const Vec& base, double a
   m.factor(a);
   for (int it = 0; it < 12; ++it) {
     rate(z, v, y, f, refresh ? &m.J : nullptr);
-    if (refresh) m.a = std::numeric_limits<double>::quiet_NaN(), m.factor(a);
+    if (refresh) m.refactor(a);
     const Vec residual = y - base - a * f;
     const double size = residual.cwiseQuotient(scale).cwiseAbs().maxCoeff();
     if (size <= 1e-10) return true;
@@ -195,11 +197,11 @@ bool sdirk_stage(const Rate& rate, double z, double v, const Vec& base, double a
 /// one sample interval, z and v linear in it; `f` is the states' rate at s on entry, and at the
 /// new s on return (each stage's Newton starts from the state the previous rate predicts). Returns
 /// the largest error ratio: the embedded first-order estimate g h (f2 - f1), filtered by
-/// (I - g h J)^-1 so it stays bounded where the states are stiff, over the tolerance `tol`;
-/// infinity when a stage's Newton failed.
+/// (I - g h J)^-1 so it stays bounded where the states are stiff, over the tolerance `tol`
+/// (0 without `tol`: steps given, no estimate needed); infinity when a stage's Newton failed.
 template <class Rate, class Vec, int n>
 double sdirk_interval(const Rate& rate, const double* z, const double* v, double span, int count, Vec& s,
-                      Vec& f, StageMatrix<n>& m, const Vec& scale, const Vec& tol) {
+                      Vec& f, StageMatrix<n>& m, const Vec& scale, const Vec* tol) {
   const double g = 1.0 - std::sqrt(0.5), h = span / count, a = g * h;
   const auto at = [&](double x) { return std::array<double, 2>{z[0] + x * (z[1] - z[0]), v[0] + x * (v[1] - v[0])}; };
   double ratio = 0.0;
@@ -211,8 +213,10 @@ double sdirk_interval(const Rate& rate, const double* z, const double* v, double
     const Vec base = s + (1.0 - g) * h * f1;
     Vec y2 = base + a * f1;
     if (!sdirk_stage(rate, z2, v2, base, a, y2, f, m, scale)) return std::numeric_limits<double>::infinity();
-    const Vec error = m.lu.solve(a * (f - f1));   // g h (f2 - f1), filtered
-    ratio = std::max(ratio, error.cwiseQuotient(tol).cwiseAbs().maxCoeff());
+    if (tol) {
+      const Vec error = m.lu.solve(a * (f - f1));   // g h (f2 - f1), filtered
+      ratio = std::max(ratio, error.cwiseQuotient(*tol).cwiseAbs().maxCoeff());
+    }
     s = y2;
   }
   return ratio;
@@ -255,12 +259,13 @@ void add_force_along(const L& law, const std::vector<double>& t, const std::vect
     if (given) count = std::max<int>(1, (*given)[k]);
     for (;;) {
       next = s, f_next = f;
-      ratio = sdirk_interval(rate, &z[k - 1], &v[k - 1], t[k] - t[k - 1], count, next, f_next, matrix, scale, tol);
+      ratio = sdirk_interval(rate, &z[k - 1], &v[k - 1], t[k] - t[k - 1], count, next, f_next, matrix, scale,
+                             given ? nullptr : &tol);
       // given counts are kept unless Newton fails on them (a point far from the one that took them)
       if (count >= most || ratio <= 1.0 || (given && ratio < std::numeric_limits<double>::infinity())) break;
       if (ratio == std::numeric_limits<double>::infinity()) {   // Newton failed: half the substep, its matrix from here
         rate(z[k - 1], v[k - 1], s, f, &matrix.J);
-        matrix.a = std::numeric_limits<double>::quiet_NaN();
+        matrix.refactor(matrix.a);
         count = std::min(most, 2 * count);
       } else {   // error ~ h^2
         count = std::min(most, std::max(2 * count, int(std::ceil(1.2 * count * std::sqrt(ratio)))));
