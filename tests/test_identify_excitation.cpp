@@ -213,6 +213,91 @@ TEST_CASE("EMPS closed-loop record without controller gains: the controller is f
   CHECK(id.after.parameters.at("coulomb_friction.fs").value == Approx(20.3935).epsilon(0.03));
 }
 
+TEST_CASE("EMPS loop simulated across the drive's samples at a loose tolerance: BDF hands back, same answer") {
+  // At rtol 1e-5 Dormand-Prince's step reaches the stability limit of the position loop
+  // (95 kg, Kp 1.5e6 N/m), its stiffness test fires, and BDF, whose steps the cubic
+  // reference's kinks keep short, must hand back (integrate.hpp). Its answer must still be
+  // that of the tight simulation, which steps from sample to sample.
+  const DataSet d = make_dataset({read_record(NLH_SOURCE_DIR "/tests/data/emps/estimation.csv")});
+  REQUIRE(d.closed_loop);
+  DefaultModel<> model;
+  model.M = 95.1;
+  for (const char* law : {"linear_damping", "coulomb_friction"}) model.set_active(std::size_t(model.law_index(law)), true);
+  REQUIRE(model.set_value("linear_damping.c1", 203.5));
+  REQUIRE(model.set_value("coulomb_friction.fs", 20.4));
+  const PreparedRecord& p = d.prepared[0];
+  using Osc = Oscillator<DefaultModel<>::forces_type, NoForce, RecordDrive>;
+  const Osc osc(d.m, model.forces, NoForce{}, d.drive_of[0], model.M);
+  IntegrationOptions o;
+  o.z_scale = p.z_rms;
+  o.v_scale = p.v_rms;
+  o.stuck_max_step = p.dt;
+  o.rtol = 1e-5;
+  o.steps_end_on_drive_samples = false;
+  TimeIntegrator<Osc> loose(osc, o);
+  o.rtol = 1e-9;
+  o.steps_end_on_drive_samples = true;
+  TimeIntegrator<Osc> tight(osc, o);
+  loose.reset(0.0, p.z[0], p.v[0]);
+  tight.reset(0.0, p.z[0], p.v[0]);
+  const Record& rec = d.records[0];
+  double worst = 0.0;
+  for (std::size_t i = 1; i < 9000; i += 15)
+    worst = std::max(worst, std::abs(loose.advance_to(rec.t[i])[Z_] - tight.advance_to(rec.t[i])[Z_]));
+  WARN("EMPS loop, 9 s at rtol 1e-5 across the samples: " << loose.steps() << " steps, " << loose.hand_overs()
+       << " hand-over(s), " << loose.hand_backs() << " hand-back(s); the tight one " << tight.steps()
+       << " steps; largest |z - z_tight| = " << worst << " m (z rms " << p.z_rms << " m)");
+  CHECK(loose.hand_overs() >= 1);
+  CHECK(loose.hand_backs() == loose.hand_overs());
+  CHECK(tight.hand_overs() == 0);   // steps from sample to sample stay inside the stability limit
+  CHECK(loose.steps() * 5 < tight.steps());
+  CHECK(worst < 1e-4 * p.z_rms);
+}
+
+TEST_CASE("an identified model's simulation integrates z, v and the live law states only, with the same answer") {
+  // Every candidate law with memory sits in the model, switched off: their states are held
+  // and left out of the steppers (integrate.hpp, Layout), and simulate() drops the integrals.
+  const DataSet d = make_dataset({read_record(NLH_SOURCE_DIR "/tests/data/emps/estimation.csv")});
+  DefaultModel<> model;
+  model.M = 95.1;
+  for (const char* law : {"linear_damping", "coulomb_friction"}) model.set_active(std::size_t(model.law_index(law)), true);
+  REQUIRE(model.set_value("linear_damping.c1", 203.5));
+  REQUIRE(model.set_value("coulomb_friction.fs", 20.4));
+  const PreparedRecord& p = d.prepared[0];
+  using Osc = Oscillator<DefaultModel<>::forces_type, NoForce, RecordDrive>;
+  auto run = [&](const DefaultModel<>& m, bool integrals, int& components) {
+    const Osc osc(d.m, m.forces, NoForce{}, d.drive_of[0], m.M);
+    IntegrationOptions o;
+    o.rtol = 1e-9;
+    o.z_scale = p.z_rms;
+    o.v_scale = p.v_rms;
+    o.stuck_max_step = p.dt;
+    o.integrals = integrals;
+    TimeIntegrator<Osc> integrator(osc, o);
+    integrator.reset(0.0, p.z[0], p.v[0]);
+    components = integrator.integrated_components();
+    std::vector<double> z;
+    for (std::size_t i = 1; i < 4000; i += 10) z.push_back(integrator.advance_to(d.records[0].t[i])[Z_]);
+    return z;
+  };
+  int lean = 0, with_integrals = 0;
+  const std::vector<double> a = run(model, false, lean), b = run(model, true, with_integrals);
+  CHECK(TimeIntegrator<Osc>::size == 14);
+  CHECK(lean == 2);
+  CHECK(with_integrals == 8);
+  double worst = 0.0;
+  for (std::size_t i = 0; i < a.size(); ++i) worst = std::max(worst, std::abs(a[i] - b[i]));
+  CHECK(worst < 1e-6 * p.z_rms);
+  DefaultModel<> lugre = model;   // LuGre in Coulomb's place: its one state is integrated
+  lugre.set_active(std::size_t(model.law_index("coulomb_friction")), false);
+  lugre.set_active(std::size_t(model.law_index("lugre_friction")), true);
+  REQUIRE(lugre.set_value("lugre_friction.fc", 20.4));
+  int with_state = 0;
+  const std::vector<double> c = run(lugre, false, with_state);
+  CHECK(with_state == 3);
+  CHECK(std::isfinite(c.back()));
+}
+
 namespace {
 /// Force-driven multisine records (1-15 Hz, 3 N rms) of the base model m = M = 2.5 kg, c1 3 N s/m,
 /// Coulomb 1 N, k 1974 N/m, with the cubic spring k3 added, and the virtual rig's sensor noise.

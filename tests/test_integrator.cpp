@@ -153,6 +153,15 @@ TEST_CASE("automatic choice: CVODE BDF for pre-sliding states and for nearly-stu
     o.stepper = Stepper::cvode;
     const Trajectory b = simulate(osc, times, 0.0, 0.0, o);
     CHECK(a.integrator == "dopri5+cvode-bdf");
+    TimeIntegrator<std::decay_t<decltype(osc)>> integrator(osc, IntegrationOptions{[] {
+      IntegrationOptions q;
+      q.z_scale = 1e-6;
+      return q;
+    }()});
+    integrator.reset(0.0, 0.0, 0.0);
+    integrator.advance_to(times.back());
+    CHECK(integrator.hand_overs() == 1);
+    CHECK(integrator.hand_backs() == 0);   // BDF's steps are far longer: it keeps the job
     double z_max = 0.0, worst = 0.0;
     for (std::size_t i = 0; i < times.size(); ++i)
       z_max = std::max(z_max, std::abs(b.z[i])), worst = std::max(worst, std::abs(a.z[i] - b.z[i]));

@@ -32,7 +32,9 @@
 // Quadratures: the components [QBegin, QEnd) are running integrals whose derivatives do not
 // depend on the state's own integrals (rhs never reads them). They are summed with the method's
 // weights and enter the error estimate and the dense output like the other components, but the
-// stage states are built for the other components only.
+// stage states are built for the other components only. set_dimension() narrows the
+// integration to the first n components (and the quadratures to a range of them) at run time:
+// N is then the capacity.
 //
 // Stiffness: h |lambda| is estimated every step from the last two stages, which
 // are evaluated at the same time (|f(y1) - f(y_6)| / |y1 - y_6|, Hairer's test);
@@ -76,9 +78,18 @@ class Dopri5 {
 
   Dopri5(Problem& problem, double rtol, const double* atol) : problem_(problem) { set_tolerances(rtol, atol); }
 
+  /// Integrate only the first n components (n <= N; the problem reads and writes n values), the
+  /// quadratures being [q_begin, q_end) of them; set the tolerances and reinit() after.
+  void set_dimension(int n, int q_begin, int q_end) {
+    if (!(0 < n && n <= N && 0 <= q_begin && q_begin <= q_end && q_end <= n))
+      throw std::logic_error("Dopri5: dimension and quadratures out of range");
+    n_ = n, q_begin_ = q_begin, q_end_ = q_end;
+  }
+  int dimension() const { return n_; }
+
   void set_tolerances(double rtol, const double* atol) {
     rtol_ = rtol;
-    std::copy(atol, atol + N, atol_.begin());
+    std::copy(atol, atol + n_, atol_.begin());
   }
   /// Largest step (0 = unbounded).
   void set_max_step(double h) { h_max_ = h > 0 ? h : HUGE_VAL; }
@@ -90,7 +101,7 @@ class Dopri5 {
   }
   /// Restart from (t0, y0): the previous step's dense output is discarded.
   void reinit(double t0, const double* y0) {
-    std::copy(y0, y0 + N, y1_.begin());
+    std::copy(y0, y0 + n_, y1_.begin());
     t0_ = t1_ = t_cur_ = t0;
     problem_.rhs(t0, y1_.data(), k_[6].data());
     ++nfe_;
@@ -121,7 +132,7 @@ class Dopri5 {
       }
       if (stiff_) {  // stop at the last accepted step's end, where the state is exact
         t = t1_;
-        std::copy(y1_.begin(), y1_.end(), y);
+        std::copy(y1_.begin(), y1_.begin() + n_, y);
         return false;
       }
       if (++taken > max_steps_per_call)
@@ -142,6 +153,8 @@ class Dopri5 {
 
   long rhs_evaluations() const { return nfe_; }
   long steps() const { return steps_; }
+  /// The last accepted step's size.
+  double last_step() const { return h_step_; }
 
  private:
   // CVODE's budget (CVodeSetMaxNumSteps in cvode.hpp); the failures carry CVODE's flags, so
@@ -155,24 +168,24 @@ class Dopri5 {
   double initial_step() {
     const State& f0 = k_[6];
     double dnf = 0, dny = 0;
-    for (int i = 0; i < N; ++i) {
+    for (int i = 0; i < n_; ++i) {
       const double sk = weight(i, y1_[i], 0.0);
       dnf += f0[i] * f0[i] / (sk * sk);
       dny += y1_[i] * y1_[i] / (sk * sk);
     }
     double h = (dnf <= 1e-10 || dny <= 1e-10) ? 1e-6 : 0.01 * std::sqrt(dny / dnf);
     h = std::min(h, h_max_);
-    State y, f1;
-    for (int i = 0; i < N; ++i) y[i] = y1_[i] + h * f0[i];
+    State y{}, f1{};
+    for (int i = 0; i < n_; ++i) y[i] = y1_[i] + h * f0[i];
     problem_.rhs(t1_ + h, y.data(), f1.data());
     ++nfe_;
     double der2 = 0;
-    for (int i = 0; i < N; ++i) {
+    for (int i = 0; i < n_; ++i) {
       const double sk = weight(i, y1_[i], 0.0), d = (f1[i] - f0[i]) / sk;
       der2 += d * d;
     }
-    der2 = std::sqrt(der2 / N) / h;
-    const double der12 = std::max(der2, std::sqrt(dnf / N));
+    der2 = std::sqrt(der2 / n_) / h;
+    const double der12 = std::max(der2, std::sqrt(dnf / n_));
     const double h1 = der12 <= 1e-15 ? std::max(1e-6, h * 1e-3) : std::pow(0.01 / der12, 0.2);
     return std::min({100 * h, h1, h_max_});
   }
@@ -191,15 +204,15 @@ class Dopri5 {
 
   /// y = y0 + h * sum_j a_j k_j over the components the stages read (not the quadratures).
   template <std::size_t S>
-  static void stage_state(double h, const State& y0, const std::array<double, S>& a,
-                          const std::array<const State*, S>& k, State& y) {
+  void stage_state(double h, const State& y0, const std::array<double, S>& a,
+                   const std::array<const State*, S>& k, State& y) const {
     auto combine = [&](int i) {
       double sum = 0.0;
       for (std::size_t j = 0; j < S; ++j) sum += a[j] * (*k[j])[std::size_t(i)];
       y[std::size_t(i)] = y0[std::size_t(i)] + h * sum;
     };
-    for (int i = 0; i < QBegin; ++i) combine(i);
-    for (int i = QEnd; i < N; ++i) combine(i);
+    for (int i = 0; i < q_begin_; ++i) combine(i);
+    for (int i = q_end_; i < n_; ++i) combine(i);
   }
 
   /// One accepted step from (t1_, y1_); retries with smaller steps until the error test passes.
@@ -218,8 +231,8 @@ class Dopri5 {
     // DBL_EPSILON / rtol, so it can only fail for rtol < DBL_EPSILON.
     double size = 0;
     if (rtol_ < DBL_EPSILON)
-      for (int i = 0; i < N; ++i) size += std::pow(DBL_EPSILON * y0[i] / weight(i, y0[i], 0.0), 2);
-    if (std::sqrt(size / N) > 1)
+      for (int i = 0; i < n_; ++i) size += std::pow(DBL_EPSILON * y0[i] / weight(i, y0[i], 0.0), 2);
+    if (std::sqrt(size / n_) > 1)
       throw IntegrationError(CV_TOO_MUCH_ACC, t,
                              "explicit Runge-Kutta failed with CV_TOO_MUCH_ACC at t = " + std::to_string(t) +
                                  " s: the requested tolerance is below machine precision; loosen it");
@@ -232,7 +245,7 @@ class Dopri5 {
       const bool to_break = t + h >= t_break - h_min;   // this step ends on the breakpoint
       if (to_break) h = t_break - t;
       if constexpr (detail::has_begin_step<Problem>::value) problem_.begin_step(t, h);
-      State y{}, y6, y7;
+      State y{}, y6{}, y7{};
       State& k2 = k_[1]; State& k3 = k_[2]; State& k4 = k_[3]; State& k5 = k_[4]; State& k6 = k_[5];
       State& k7 = k_[6];
       stage_state<1>(h, y0, {a21}, {&k1}, y);
@@ -243,21 +256,21 @@ class Dopri5 {
       problem_.rhs(t + c4 * h, y.data(), k4.data());
       stage_state<4>(h, y0, {a51, a52, a53, a54}, {&k1, &k2, &k3, &k4}, y);
       problem_.rhs(t + c5 * h, y.data(), k5.data());
-      for (int i = 0; i < N; ++i)
+      for (int i = 0; i < n_; ++i)
         y6[i] = y0[i] + h * (a61 * k1[i] + a62 * k2[i] + a63 * k3[i] + a64 * k4[i] + a65 * k5[i]);
       problem_.rhs(t + h, y6.data(), k6.data());
-      for (int i = 0; i < N; ++i)
+      for (int i = 0; i < n_; ++i)
         y7[i] = y0[i] + h * (a71 * k1[i] + a73 * k3[i] + a74 * k4[i] + a75 * k5[i] + a76 * k6[i]);
-      State k7_trial;
+      State k7_trial{};
       problem_.rhs(t + h, y7.data(), k7_trial.data());
       nfe_ += 6;
       double err = 0;
-      for (int i = 0; i < N; ++i) {
+      for (int i = 0; i < n_; ++i) {
         const double e = h * (e1 * k1[i] + e3 * k3[i] + e4 * k4[i] + e5 * k5[i] + e6 * k6[i] + e7 * k7_trial[i]);
         const double r = e / weight(i, y0[i], y7[i]);
         err += r * r;
       }
-      err = std::sqrt(err / N);
+      err = std::sqrt(err / n_);
       // PI controller (Hairer: beta = 0.04, safety 0.9, growth in [1/5, 10]), in logarithms:
       // err^0.17 / err_old^0.04 costs one log and one exp a step instead of two pow calls.
       const double log_err = std::log(err);
@@ -291,7 +304,7 @@ class Dopri5 {
                             d6 = -1453857185. / 822651844, d7 = 69997945. / 29380423;
     const State &k3 = k_[2], &k4 = k_[3], &k5 = k_[4], &k6 = k_[5], &k7 = k_[6];
     double num = 0, den = 0;
-    for (int i = 0; i < N; ++i) {
+    for (int i = 0; i < n_; ++i) {
       const double dy = y7[i] - y0[i], bspl = h * k1[i] - dy;
       rcont_[0][i] = y0[i];
       rcont_[1][i] = dy;
@@ -315,15 +328,15 @@ class Dopri5 {
   /// The state at t in the last accepted step (4th-order continuous extension).
   void dense(double t, double* y) const {
     if (t == t1_) {
-      std::copy(y1_.begin(), y1_.end(), y);
+      std::copy(y1_.begin(), y1_.begin() + n_, y);
       return;
     }
     const double s = (t - t0_) / h_step_, s1 = 1.0 - s;
-    for (int i = 0; i < N; ++i)
+    for (int i = 0; i < n_; ++i)
       y[i] = rcont_[0][i] + s * (rcont_[1][i] + s1 * (rcont_[2][i] + s * (rcont_[3][i] + s1 * rcont_[4][i])));
   }
   void roots_at(double t, double* g) const {
-    State y;
+    State y{};
     dense(t, y.data());
     problem_.roots(t, y.data(), g);
   }
@@ -386,6 +399,7 @@ class Dopri5 {
   }
 
   Problem& problem_;
+  int n_ = N, q_begin_ = QBegin, q_end_ = QEnd;   // the components integrated (set_dimension)
   double rtol_ = 1e-9;
   State atol_{};
   double h_max_ = HUGE_VAL;

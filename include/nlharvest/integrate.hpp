@@ -7,6 +7,11 @@
 //   I_cos, I_sin = int z cos(w t), z sin(w t) dt   (w = reference frequency).
 // Dormand-Prince sums them as quadratures (dopri5.hpp): error-controlled and with dense
 // output like the motion, but left out of the stage states, which the right-hand side reads.
+// The steppers integrate only the components that can change (TimeIntegrator::Layout): the
+// integrals unless IntegrationOptions::integrals is off (simulate() turns it off), and the
+// states of the laws that can change them - a switched-off law's states are held (its
+// optional states_frozen()). An identified model carries every candidate law with memory,
+// mostly switched off: its 14 components shrink to z, v and the live states.
 //
 // Set-valued laws (Coulomb, Stribeck) are integrated either regularised
 // (sgn -> tanh(v/eps), the paper's ode45 approach) or exactly: slip phases with
@@ -30,6 +35,14 @@
 //    stability and not accuracy sets its step (tanh friction with a small eps
 //    while nearly stuck). Exact stick-slip phases, smooth laws and end stops that
 //    accuracy must resolve anyway stay explicit.
+//  - BDF must then earn the job: it must cover the span Dormand-Prince would have
+//    covered in hand_over_trial_steps of its last step in fewer than a
+//    1 / hand_over_min_gain share of them (a mean step at least 4x longer; its step
+//    costs a Newton solve and a longer state update). Once it has spent that budget
+//    short of the span's end it hands back to Dormand-Prince, which then keeps the
+//    job, stiffness test or not. The case: a measured drive stepped across its samples
+//    at a loose tolerance (a position loop on a record, identification's short fits);
+//    the samples' kinks keep BDF's steps shorter than the explicit stability limit.
 // integrator_name() / Trajectory::integrator say which ran.
 //
 // Laws with internal states (friction with memory) add their states after the
@@ -86,6 +99,13 @@ struct IntegrationOptions {
   double v_scale = 1e-2;     // m/s
   double e_scale = 1e-3;     // J, typical energy over the run
   double max_step = 0.0;     // s, 0 = CVODE's choice
+  // Dormand-Prince ends its steps on a sampled drive's samples (its interpolation kinks
+  // there, see dopri5.hpp). Off: steps cross them, losing the method's order at each
+  // crossing - cheaper where a looser answer is enough (identification's short fits).
+  bool steps_end_on_drive_samples = true;
+  // The running integrals (energies, Fourier sums). Off, the steppers leave them out (they stay
+  // 0): simulate() turns them off, since a Trajectory carries z and v only.
+  bool integrals = true;
   // While stuck the state is constant and CVODE's steps would grow without
   // bound, stepping over a short breakaway window between two root checks; so
   // stuck steps are capped (0 = a hundredth of the reference period, else 10 ms).
@@ -102,6 +122,17 @@ struct IntegrationOptions {
 };
 
 namespace detail {
+template <class L, class = void>
+struct has_states_frozen : std::false_type {};
+template <class L>
+struct has_states_frozen<L, std::void_t<decltype(std::declval<const L&>().states_frozen())>> : std::true_type {};
+/// Whether a law with states cannot change them now (a switched-off law says so by an optional
+/// `bool states_frozen() const`); the integrators then leave its states out.
+template <class L>
+bool states_frozen(const L& law) {
+  if constexpr (has_states_frozen<L>::value) return law.states_frozen();
+  else return (void)law, false;
+}
 /// cos + i sin of an angle: rotations compose by multiplication.
 struct Rotation {
   double c, s;
@@ -127,7 +158,8 @@ class TimeIntegrator {
   std::function<void(double, double)> on_extremum;
 
   TimeIntegrator(const Osc& osc, IntegrationOptions options = {})
-      : problem_{&osc, FrictionPhase::smooth, options.friction.eps, 0.0},
+      : problem_{&osc, FrictionPhase::smooth, options.friction.eps, 0.0, options.steps_end_on_drive_samples,
+                 &layout_, options.integrals},
         options_((options.validate(), options)),
         dopri_(problem_, options_.rtol, tolerances(options_).data()) {
     dopri_.set_max_step(options_.max_step);
@@ -147,8 +179,9 @@ class TimeIntegrator {
   void set_scales(double z_scale, double v_scale, double e_scale) {
     options_.z_scale = z_scale; options_.v_scale = v_scale; options_.e_scale = e_scale;
     options_.validate();
-    dopri_.set_tolerances(options_.rtol, tolerances(options_).data());
-    if (cvode_) cvode_->set_tolerances(options_.rtol, tolerances(options_).data());
+    const auto atol = layout_.compact(tolerances(options_));
+    dopri_.set_tolerances(options_.rtol, atol.data());
+    if (cvode_) cvode_->set_tolerances(options_.rtol, atol.data());
   }
   /// Watch velocity zeros also in smooth phases (to locate extrema exactly).
   void track_extrema(bool on) { track_extrema_ = on; }
@@ -169,14 +202,16 @@ class TimeIntegrator {
   /// Integrate to `t_out`, handling every event on the way; returns the state there.
   const State& advance_to(double t_out) {
     while (t_ < t_out) {
+      if (trial_.active) judge_hand_over();   // between steps, events handled
       double t;
-      State y;
+      State y{};   // the steppers' components (Layout), expanded into y_
       const bool root = explicit_ ? dopri_.advance(t_out, t, y.data()) : cvode_->advance(t_out, t, y.data());
       if (problem_.phase == FrictionPhase::stuck) stuck_time_ += t - t_;
       t_ = t;
-      y_ = y;
+      layout_.expand(y.data(), y_.data());
       if (root) handle_root();
-      else if (explicit_ && dopri_.stiff() && options_.stepper == Stepper::automatic) hand_over_to_bdf();
+      else if (explicit_ && dopri_.stiff() && options_.stepper == Stepper::automatic && !keep_explicit_)
+        hand_over_to_bdf();
       else if (explicit_ && dopri_.stiff()) dopri_.clear_stiffness();  // explicit by choice: carry on
       else break;
     }
@@ -200,6 +235,12 @@ class TimeIntegrator {
   long switches() const { return switches_; }
   /// How often the automatic choice has handed over from Dormand-Prince to CVODE BDF.
   long hand_overs() const { return hand_overs_; }
+  /// How often BDF has handed back to Dormand-Prince for not earning the job (see the header comment).
+  long hand_backs() const { return hand_backs_; }
+  /// How many components the steppers integrate (see Layout).
+  int integrated_components() const { return layout_.n; }
+  static constexpr double hand_over_trial_steps = 256;   // the trial's span, in Dormand-Prince's steps
+  static constexpr double hand_over_min_gain = 4;        // BDF's mean step over Dormand-Prince's, at least
   /// Energy held now in the laws' internal states, by power role (harvested, lost, stored).
   std::array<double, 3> state_energy() const { return problem_.osc->state_energy(y_.data() + LAW_STATES); }
 
@@ -222,13 +263,44 @@ class TimeIntegrator {
 
   /// Applies the rule of the header comment to `osc` (at construction and for every new oscillator).
   void choose_stepper(const Osc& osc) {
+    keep_explicit_ = false;
+    trial_.active = false;
+    const bool resized = choose_layout(osc);
     const bool live = has_live_states(osc), stiff = live || stiff_regularisation(osc);
     explicit_ = options_.stepper == Stepper::explicit_rk || (options_.stepper == Stepper::automatic && !stiff);
     const bool adams = options_.stepper == Stepper::cvode && options_.method == Multistep::adams && !live;
     used_cvode_ = false;
+    if (resized) cvode_.reset();   // sized for the old layout
     if (!explicit_ && (!cvode_ || adams != cvode_adams_)) make_cvode(adams);
     used_explicit_ = explicit_;
     used_cvode_ = !explicit_;
+  }
+  /// Which components the steppers integrate: z, v, the integrals unless switched off, the
+  /// states of the laws that can change them, the variational columns (see Layout). Returns
+  /// whether the count changed (Dormand-Prince is set to it here; CVODE is sized at creation).
+  bool choose_layout(const Osc& osc) {
+    Layout l;
+    l.n = 0;
+    auto take = [&l](int i) { l.full[std::size_t(l.n++)] = i; };
+    take(Z_);
+    take(V_);
+    l.quad_begin = l.n;
+    if (options_.integrals)
+      for (int i = E_HARVESTED; i < LAW_STATES; ++i) take(i);
+    l.quad_end = l.n;
+    osc.for_each_law_with_states([&](const auto& law, int offset) {
+      if (detail::states_frozen(law)) return;
+      for (int i = 0; i < state_count_v<std::decay_t<decltype(law)>>; ++i) take(LAW_STATES + offset + i);
+    });
+    for (int i = VARIATIONAL; i < size; ++i) take(i);
+    const bool resized = l.n != layout_.n;
+    l.held = layout_.held;
+    layout_ = l;
+    const auto atol = layout_.compact(tolerances(options_));
+    dopri_.set_dimension(l.n, l.quad_begin, l.quad_end);
+    dopri_.set_tolerances(options_.rtol, atol.data());
+    if (cvode_ && !resized) cvode_->set_tolerances(options_.rtol, atol.data());
+    return resized;
   }
   bool stiff_regularisation(const Osc& osc) const {
     if (!Osc::has_friction || options_.friction.kind != FrictionTreatment::regularised) return false;
@@ -238,8 +310,8 @@ class TimeIntegrator {
   }
   void make_cvode(bool adams) {
     cvode_.reset();
-    cvode_ = std::make_unique<Cvode<Problem>>(problem_, size, options_.rtol, tolerances(options_).data(),
-                                              adams ? CV_ADAMS : CV_BDF);
+    cvode_ = std::make_unique<Cvode<Problem>>(problem_, layout_.n, options_.rtol,
+                                              layout_.compact(tolerances(options_)).data(), adams ? CV_ADAMS : CV_BDF);
     cvode_adams_ = adams;
     if (options_.max_step > 0) cvode_->set_max_step(options_.max_step);
     used_cvode_ = true;
@@ -249,14 +321,83 @@ class TimeIntegrator {
     explicit_ = false;
     ++hand_overs_;
     if (!cvode_ || cvode_adams_) make_cvode(false);
+    trial_ = {true, t_ + hand_over_trial_steps * dopri_.last_step(), cvode_->steps()};
     restart(t_, y_, problem_.phase);
   }
+  /// BDF keeps the job when it reaches the trial span's end within its step budget, and hands
+  /// back as soon as it has spent the budget short of there.
+  void judge_hand_over() {
+    if (explicit_) return void(trial_.active = false);
+    const double bdf_steps = double(cvode_->steps() - trial_.steps_at_start);
+    const bool over_budget = bdf_steps * hand_over_min_gain >= hand_over_trial_steps;
+    if (!over_budget && t_ < trial_.t_end) return;   // still on trial
+    trial_.active = false;
+    if (!over_budget) return;
+    explicit_ = true;
+    keep_explicit_ = true;
+    ++hand_backs_;
+    restart(t_, y_, problem_.phase);
+  }
+
+  /// The components the steppers integrate: compact component i is full[i] of the State, for
+  /// i < n. The others (integrals switched off, the states of a law that cannot change them)
+  /// keep their values from the last restart, `held`. Dropping them makes each step's state
+  /// update, error norm and CVODE's vector and matrix work as long as the live components only.
+  struct Layout {
+    std::array<int, size> full{};
+    int n = size;
+    int quad_begin = E_HARVESTED, quad_end = LAW_STATES;   // the quadratures, in compact indices
+    State held{};
+    bool complete() const { return n == size; }
+    /// The full state of compact values yc.
+    void expand(const double* yc, double* y) const {
+      if (complete()) return void(std::copy(yc, yc + size, y));
+      std::copy(held.begin(), held.end(), y);
+      for (int i = 0; i < n; ++i) y[full[std::size_t(i)]] = yc[i];
+    }
+    void gather(const double* y, double* yc) const {
+      for (int i = 0; i < n; ++i) yc[i] = y[full[std::size_t(i)]];
+    }
+    State compact(const State& y) const {
+      State yc{};
+      gather(y.data(), yc.data());
+      return yc;
+    }
+  };
 
   struct Problem {
     const Osc* osc;
     FrictionPhase phase;
     double eps;
     double w_ref;
+    bool breakpoints = true;   // IntegrationOptions::steps_end_on_drive_samples
+    const Layout* layout = nullptr;
+    bool integrals = true;     // IntegrationOptions::integrals
+
+    // The steppers' view: compact states (Layout), expanded for the full right-hand side.
+    void rhs(double t, const double* yc, double* ydc) const {
+      if (layout->complete()) return rhs_full(t, yc, ydc);
+      State y, yd;
+      layout->expand(yc, y.data());
+      rhs_full(t, y.data(), yd.data());
+      layout->gather(yd.data(), ydc);
+    }
+    void roots(double t, const double* yc, double* g) const {
+      if (layout->complete()) return roots_full(t, yc, g);
+      State y;
+      layout->expand(yc, y.data());
+      roots_full(t, y.data(), g);
+    }
+    void jacobian(double t, const double* yc, double* Jc) const {
+      if (layout->complete()) return jacobian_full(t, yc, Jc);
+      State y;
+      layout->expand(yc, y.data());
+      std::array<double, size * size> J;
+      jacobian_full(t, y.data(), J.data());
+      const int n = layout->n;
+      for (int c = 0; c < n; ++c)
+        for (int r = 0; r < n; ++r) Jc[r + c * n] = J[std::size_t(layout->full[std::size_t(r)] + layout->full[std::size_t(c)] * size)];
+    }
 
     // cos, sin(w_ref t) at the stage times of the Dormand-Prince step under way (begin_step), and
     // at the last time computed directly (CVODE, Dormand-Prince's first step): Newton repeats times.
@@ -269,6 +410,7 @@ class TimeIntegrator {
     /// five. The powers' rounding grows with the exponent (to some 90 ulp), the order of the rounding
     /// of w t itself once t spans a few periods, and it is far below any tolerance the stepper accepts.
     void begin_step(double t, double h) const {
+      if (!integrals) return;   // the sines feed the Fourier sums only
       static_assert(Explicit::stage_nodes[0] == 18 / 90.0 && Explicit::stage_nodes[1] == 27 / 90.0 &&
                         Explicit::stage_nodes[2] == 72 / 90.0 && Explicit::stage_nodes[3] == 80 / 90.0 &&
                         Explicit::stage_nodes[4] == 1.0,
@@ -299,10 +441,10 @@ class TimeIntegrator {
       c = trig_c, s = trig_s;
     }
 
-    void rhs(double t, const double* y, double* yd) const {
+    void rhs_full(double t, const double* y, double* yd) const {
       const double z = y[Z_], v = y[V_];
-      double c, s;
-      trig_at(t, c, s);
+      double c = 1.0, s = 0.0;
+      if (integrals) trig_at(t, c, s);
       const double* ls = y + LAW_STATES;
       if (phase == FrictionPhase::stuck) {
         for (int i = 0; i < size; ++i) yd[i] = 0.0;
@@ -321,6 +463,7 @@ class TimeIntegrator {
         yd[E_IN] = drive * v;
         if constexpr (Variational) variational_rhs(t, y, f, yd);
       }
+      if (!integrals) return;
       yd[I_COS] = z * c;
       yd[I_SIN] = z * s;
     }
@@ -329,7 +472,7 @@ class TimeIntegrator {
     double drive_at(double t, double s, double z, double v) const {
       if constexpr (std::is_same_v<typename Osc::excitation_type, HarmonicBase>) {
         const HarmonicBase& e = osc->excitation;
-        if (e.w == w_ref && e.phi == 0.0) return -osc->m * e.acceleration_at_sine(s);
+        if (integrals && e.w == w_ref && e.phi == 0.0) return -osc->m * e.acceleration_at_sine(s);
       }
       return osc->excitation.drive(t, z, v, osc->m);
     }
@@ -354,10 +497,11 @@ class TimeIntegrator {
     }
     /// The drive's kinks (the samples of a sampled drive): Dormand-Prince steps end on them.
     double next_breakpoint(double t) const {
-      if constexpr (detail::has_breakpoints<decltype(osc->excitation)>::value) return osc->excitation.next_breakpoint(t);
+      if constexpr (detail::has_breakpoints<decltype(osc->excitation)>::value)
+        return breakpoints ? osc->excitation.next_breakpoint(t) : HUGE_VAL;
       else return (void)t, HUGE_VAL;
     }
-    void jacobian(double t, const double* y, double* J) const {
+    void jacobian_full(double t, const double* y, double* J) const {
       for (int i = 0; i < size * size; ++i) J[i] = 0.0;
       auto at = [J](int row, int col) -> double& { return J[row + col * size]; };
       const double z = y[Z_], v = y[V_];
@@ -413,7 +557,7 @@ class TimeIntegrator {
         }
       });
     }
-    void roots(double t, const double* y, double* g) const {
+    void roots_full(double t, const double* y, double* g) const {
       if (phase == FrictionPhase::stuck) {
         const double net = osc->force_at_rest(t, y[Z_], y + LAW_STATES);
         g[0] = net - osc->stick_limit(+1);
@@ -458,8 +602,10 @@ class TimeIntegrator {
       y_[V_] = 0.0;
       for (int j = VARIATIONAL + 1; j < size; j += 2) y_[j] = 0.0;  // held: no velocity perturbation survives
     }
-    if (explicit_) dopri_.reinit(t0, y_.data());
-    else cvode_->reinit(t0, y_.data());
+    layout_.held = y_;
+    const State yc = layout_.compact(y_);
+    if (explicit_) dopri_.reinit(t0, yc.data());
+    else cvode_->reinit(t0, yc.data());
     if (phase == FrictionPhase::stuck) {
       double h = options_.stuck_max_step;
       if (h <= 0) h = problem_.w_ref > 0 ? 2 * pi / problem_.w_ref / 100 : 1e-2;
@@ -536,6 +682,7 @@ class TimeIntegrator {
   // The energies and Fourier sums are quadratures of the motion: the stages need not build them.
   using Explicit = Dopri5<Problem, size, E_HARVESTED, LAW_STATES>;
 
+  Layout layout_;
   Problem problem_;
   IntegrationOptions options_;
   Explicit dopri_;
@@ -547,7 +694,14 @@ class TimeIntegrator {
   State y_{};
   double stuck_time_ = 0.0;
   long switches_ = 0;
-  long hand_overs_ = 0;
+  long hand_overs_ = 0, hand_backs_ = 0;
+  bool keep_explicit_ = false;   // BDF handed back: the stiffness test no longer hands over
+  // A hand-over on trial until t_end: judged between steps by the BDF steps taken since steps_at_start.
+  struct HandOverTrial {
+    bool active = false;
+    double t_end = 0.0;
+    long steps_at_start = 0;
+  } trial_;
   bool track_extrema_ = false;
 };
 
@@ -566,6 +720,7 @@ Trajectory simulate(const Osc& osc, const std::vector<double>& times, double z0,
   if (times.empty()) return out;
   if (options.stuck_max_step <= 0 && times.size() > 1)
     options.stuck_max_step = (times.back() - times.front()) / double(times.size() - 1);
+  options.integrals = false;   // a Trajectory carries z and v only
   TimeIntegrator<Osc> integrator(osc, options);
   integrator.reset(times.front(), z0, v0);
   out.t = times;

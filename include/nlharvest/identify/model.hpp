@@ -98,6 +98,7 @@ struct Switchable<L, false, true> : detail::ReplacesOf<L> {
     for (int i = 0; i < state_count; ++i) df[i] = 0.0;
   }
   double stored_energy(const double* s) const { return active ? law.stored_energy(s) : 0.0; }
+  bool states_frozen() const { return !active; }   // the integrators leave them out (integrate.hpp)
   void sliding_state(double z, double v, double* s) const {
     if (active) return law.sliding_state(z, v, s);
     law.rest_state(s);
@@ -389,6 +390,14 @@ class IdentifiedModel {
     double f = 0.0;
     visit_law(i, [&](const auto& law) { f = exact_force(law, z, v); });
     return f;
+  }
+  /// law_force at the (z, v) of every sample (anything with members z and v) into out: one
+  /// dispatch to the law for the whole column, whose loop then inlines its force.
+  template <class Samples>
+  void law_forces(std::size_t i, const Samples& samples, double* out) const {
+    visit_law(i, [&](const auto& law) {
+      for (std::size_t k = 0; k < samples.size(); ++k) out[k] = exact_force(law, samples[k].z, samples[k].v);
+    });
   }
   /// Names of the laws law i generalises (its `replaces` member; empty for a law without one).
   static std::vector<std::string> replaces(std::size_t i) {
