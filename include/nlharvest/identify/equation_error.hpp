@@ -200,8 +200,7 @@ StateColumn law_state_column(const Model& model, std::size_t law, const Equation
                              const std::vector<StateSteps>* given = nullptr) {
   StateColumn out{Eigen::VectorXd(Eigen::Index(data.samples.size())), {}};
   if (!Model::has_states(law)) {
-    for (std::size_t i = 0; i < data.samples.size(); ++i)
-      out.force[Eigen::Index(i)] = model.law_force(law, data.samples[i].z, data.samples[i].v);
+    model.law_forces(law, data.samples, out.force.data());
     return out;
   }
   const std::string key = given ? std::string() : detail::state_column_key(model, law, data);

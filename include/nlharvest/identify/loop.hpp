@@ -445,6 +445,7 @@ class IdentificationLoop {
     s.lm.max_iterations = iterations;
     s.lm.broyden_every = std::min(iterations, 4);
     s.rtol = std::max(o_.screen_rtol, o_.output_error.rtol);
+    s.steps_end_on_drive_samples = false;   // ranking starts needs no order at the drive's samples
     s.standard_errors = false;
     s.threads = threads;
     return s;

@@ -40,6 +40,9 @@ struct OutputErrorOptions {
   // climbs back up from order 1 with tiny steps; Adams is 1.6x faster on
   // stick-slip records with the same fitted values (to 1e-4 relative).
   Multistep method = Multistep::adams;
+  // Explicit steps end on the drive's samples (IntegrationOptions::steps_end_on_drive_samples);
+  // the short fits that only rank starts step across them.
+  bool steps_end_on_drive_samples = true;
   bool standard_errors = true;           // false: skip the final Jacobian (screening fits)
   // synthetic excitation-noise records propagated through the fitted model for the standard
   // errors (propagated_noise_covariance; 0: the residual-based estimate alone)
@@ -56,7 +59,8 @@ struct SimulatedRecord {
 /// `drive` replaces the record's own (an input perturbed by synthetic sensor noise, see diagnose.hpp).
 template <class Model>
 SimulatedRecord simulate_record_driven(const Model& model, const DataSet& d, std::size_t r, const RecordDrive& e,
-                                       const std::vector<std::size_t>& index, double rtol, Multistep method) {
+                                       const std::vector<std::size_t>& index, double rtol, Multistep method,
+                                       bool steps_end_on_drive_samples = true) {
   if (index.empty()) return {};
   const Record& rec = d.records[r];
   const PreparedRecord& p = d.prepared[r];
@@ -67,6 +71,7 @@ SimulatedRecord simulate_record_driven(const Model& model, const DataSet& d, std
   IntegrationOptions o;
   o.rtol = rtol;
   o.method = method;
+  o.steps_end_on_drive_samples = steps_end_on_drive_samples;
   o.z_scale = std::max(p.z_rms, 1e-12);
   o.v_scale = std::max(p.v_rms, 1e-12);
   o.e_scale = std::max(model.M * p.v_rms * p.v_rms, 1e-300);
@@ -152,7 +157,8 @@ struct OutputErrorProblem {
   void segment_residual(const Model& m, std::size_t s, double* out, const RecordDrive* drive = nullptr) const {
     const Segment& seg = segments[s];
     const SimulatedRecord sim = simulate_record_driven(m, *data, seg.record, drive ? *drive : data->drive_of[seg.record],
-                                                       index[s], options.rtol, options.method);
+                                                       index[s], options.rtol, options.method,
+                                                       options.steps_end_on_drive_samples);
     const Record& rec = data->records[seg.record];
     const PreparedRecord& p = data->prepared[seg.record];
     std::size_t k = 0;
