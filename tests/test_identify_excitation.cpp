@@ -213,6 +213,18 @@ TEST_CASE("EMPS closed-loop record without controller gains: the controller is f
   CHECK(id.after.parameters.at("coulomb_friction.fs").value == Approx(20.3935).epsilon(0.03));
 }
 
+namespace {
+/// The EMPS benchmark's inverse-model values (M, Fv, Fc) as an identified model.
+DefaultModel<> emps_inverse_model() {
+  DefaultModel<> model;
+  model.M = 95.1;
+  for (const char* law : {"linear_damping", "coulomb_friction"}) model.set_active(std::size_t(model.law_index(law)), true);
+  model.set_value("linear_damping.c1", 203.5);
+  model.set_value("coulomb_friction.fs", 20.4);
+  return model;
+}
+}  // namespace
+
 TEST_CASE("EMPS loop simulated across the drive's samples at a loose tolerance: BDF hands back, same answer") {
   // At rtol 1e-5 Dormand-Prince's step reaches the stability limit of the position loop
   // (95 kg, Kp 1.5e6 N/m), its stiffness test fires, and BDF, whose steps the cubic
@@ -220,11 +232,7 @@ TEST_CASE("EMPS loop simulated across the drive's samples at a loose tolerance: 
   // that of the tight simulation, which steps from sample to sample.
   const DataSet d = make_dataset({read_record(NLH_SOURCE_DIR "/tests/data/emps/estimation.csv")});
   REQUIRE(d.closed_loop);
-  DefaultModel<> model;
-  model.M = 95.1;
-  for (const char* law : {"linear_damping", "coulomb_friction"}) model.set_active(std::size_t(model.law_index(law)), true);
-  REQUIRE(model.set_value("linear_damping.c1", 203.5));
-  REQUIRE(model.set_value("coulomb_friction.fs", 20.4));
+  const DefaultModel<> model = emps_inverse_model();
   const PreparedRecord& p = d.prepared[0];
   using Osc = Oscillator<DefaultModel<>::forces_type, NoForce, RecordDrive>;
   const Osc osc(d.m, model.forces, NoForce{}, d.drive_of[0], model.M);
@@ -258,11 +266,7 @@ TEST_CASE("an identified model's simulation integrates z, v and the live law sta
   // Every candidate law with memory sits in the model, switched off: their states are held
   // and left out of the steppers (integrate.hpp, Layout), and simulate() drops the integrals.
   const DataSet d = make_dataset({read_record(NLH_SOURCE_DIR "/tests/data/emps/estimation.csv")});
-  DefaultModel<> model;
-  model.M = 95.1;
-  for (const char* law : {"linear_damping", "coulomb_friction"}) model.set_active(std::size_t(model.law_index(law)), true);
-  REQUIRE(model.set_value("linear_damping.c1", 203.5));
-  REQUIRE(model.set_value("coulomb_friction.fs", 20.4));
+  const DefaultModel<> model = emps_inverse_model();
   const PreparedRecord& p = d.prepared[0];
   using Osc = Oscillator<DefaultModel<>::forces_type, NoForce, RecordDrive>;
   auto run = [&](const DefaultModel<>& m, bool integrals, int& components) {
