@@ -204,11 +204,11 @@ class TimeIntegrator {
     while (t_ < t_out) {
       if (trial_.active) judge_hand_over();   // between steps, events handled
       double t;
-      State y{};   // the steppers' components (Layout), expanded into y_
+      State y{};   // the steppers' components (Layout), scattered into y_
       const bool root = explicit_ ? dopri_.advance(t_out, t, y.data()) : cvode_->advance(t_out, t, y.data());
       if (problem_.phase == FrictionPhase::stuck) stuck_time_ += t - t_;
       t_ = t;
-      layout_.expand(y.data(), y_.data());
+      layout_.scatter(y.data(), y_.data());
       if (root) handle_root();
       else if (explicit_ && dopri_.stiff() && options_.stepper == Stepper::automatic && !keep_explicit_)
         hand_over_to_bdf();
@@ -294,7 +294,6 @@ class TimeIntegrator {
     });
     for (int i = VARIATIONAL; i < size; ++i) take(i);
     const bool resized = l.n != layout_.n;
-    l.held = layout_.held;
     layout_ = l;
     const auto atol = layout_.compact(tolerances(options_));
     dopri_.set_dimension(l.n, l.quad_begin, l.quad_end);
@@ -341,18 +340,17 @@ class TimeIntegrator {
 
   /// The components the steppers integrate: compact component i is full[i] of the State, for
   /// i < n. The others (integrals switched off, the states of a law that cannot change them)
-  /// keep their values from the last restart, `held`. Dropping them makes each step's state
-  /// update, error norm and CVODE's vector and matrix work as long as the live components only.
+  /// keep their values from the last restart: y_ and Problem::full hold them. Dropping them makes
+  /// each step's state update, error norm and CVODE's vector and matrix work as long as the live
+  /// components only.
   struct Layout {
     std::array<int, size> full{};
     int n = size;
     int quad_begin = E_HARVESTED, quad_end = LAW_STATES;   // the quadratures, in compact indices
-    State held{};
     bool complete() const { return n == size; }
-    /// The full state of compact values yc.
-    void expand(const double* yc, double* y) const {
+    /// Writes compact values yc into their places of the full state y (the others untouched).
+    void scatter(const double* yc, double* y) const {
       if (complete()) return void(std::copy(yc, yc + size, y));
-      std::copy(held.begin(), held.end(), y);
       for (int i = 0; i < n; ++i) y[full[std::size_t(i)]] = yc[i];
     }
     void gather(const double* y, double* yc) const {
@@ -373,27 +371,28 @@ class TimeIntegrator {
     bool breakpoints = true;   // IntegrationOptions::steps_end_on_drive_samples
     const Layout* layout = nullptr;
     bool integrals = true;     // IntegrationOptions::integrals
+    // The full state the right-hand side reads: the held components as at the last restart
+    // (set there), the live ones scattered in by each call.
+    mutable State full{};
 
-    // The steppers' view: compact states (Layout), expanded for the full right-hand side.
+    // The steppers' view: compact states (Layout), scattered into `full` for the right-hand side.
     void rhs(double t, const double* yc, double* ydc) const {
       if (layout->complete()) return rhs_full(t, yc, ydc);
-      State y, yd;
-      layout->expand(yc, y.data());
-      rhs_full(t, y.data(), yd.data());
+      State yd;
+      layout->scatter(yc, full.data());
+      rhs_full(t, full.data(), yd.data());
       layout->gather(yd.data(), ydc);
     }
     void roots(double t, const double* yc, double* g) const {
       if (layout->complete()) return roots_full(t, yc, g);
-      State y;
-      layout->expand(yc, y.data());
-      roots_full(t, y.data(), g);
+      layout->scatter(yc, full.data());
+      roots_full(t, full.data(), g);
     }
     void jacobian(double t, const double* yc, double* Jc) const {
       if (layout->complete()) return jacobian_full(t, yc, Jc);
-      State y;
-      layout->expand(yc, y.data());
+      layout->scatter(yc, full.data());
       std::array<double, size * size> J;
-      jacobian_full(t, y.data(), J.data());
+      jacobian_full(t, full.data(), J.data());
       const int n = layout->n;
       for (int c = 0; c < n; ++c)
         for (int r = 0; r < n; ++r) Jc[r + c * n] = J[std::size_t(layout->full[std::size_t(r)] + layout->full[std::size_t(c)] * size)];
@@ -602,7 +601,7 @@ class TimeIntegrator {
       y_[V_] = 0.0;
       for (int j = VARIATIONAL + 1; j < size; j += 2) y_[j] = 0.0;  // held: no velocity perturbation survives
     }
-    layout_.held = y_;
+    problem_.full = y_;
     const State yc = layout_.compact(y_);
     if (explicit_) dopri_.reinit(t0, yc.data());
     else cvode_->reinit(t0, yc.data());
