@@ -159,3 +159,97 @@ TEST_CASE("residual surface: the app writes one CSV row per cell (empty cells bl
   CHECK(j["proposed"][0]["law"] == "cubic_stiffness");
   std::filesystem::remove_all(dir);
 }
+
+namespace {
+// The memory gate on every excitation kind of the virtual rig: the start laws at the base
+// model's values (linear damping, Coulomb friction at the memory law's sliding level, linear
+// spring), so the statistic is tested on its own, not on what a fit made of the start.
+enum class Kind { stepped_base, stepped_stiff_rig, multisine_force, random_base, chirp_force };
+
+template <class Damping, class Extra>
+DataSet memory_records(Kind kind, const Damping& damping, const Extra& extra, unsigned seed) {
+  if (kind == Kind::stepped_base || kind == Kind::stepped_stiff_rig) {
+    const bool stiff = kind == Kind::stepped_stiff_rig;   // 25-40 Hz tones at 200 Hz: filter lag fills every cell
+    const auto plan = stiff ? stepped_sine_plan({25, 30, 35, 40}, {2e-4, 4e-4, 8e-4}, 8, 200, 1)
+                            : stepped_sine_plan({4, 5, 6, 7}, {0.002, 0.004, 0.008}, 8, 200, 1);
+    const double k = stiff ? 4e4 : k_true;
+    return make_dataset(virtual_stepped_sine(m_true, M_true, damping, Forces(LinearSpring{k}, extra), plan, Noise{}, seed));
+  }
+  BroadbandPlan plan;
+  plan.kind = kind == Kind::multisine_force ? ExcitationKind::multisine
+              : kind == Kind::random_base   ? ExcitationKind::random
+                                            : ExcitationKind::chirp;
+  plan.drive = kind == Kind::random_base ? Drive::base_acceleration : Drive::force;
+  plan.f_min_hz = kind == Kind::random_base ? 2 : 1;
+  plan.f_max_hz = kind == Kind::multisine_force ? 15 : 12;
+  plan.amplitude = kind == Kind::multisine_force ? 3 : kind == Kind::random_base ? 0.002 : 5;
+  plan.records = 3;
+  plan.duration_s = 10;
+  plan.sample_rate_hz = 300;
+  return make_dataset(virtual_broadband(m_true, M_true, damping, Forces(LinearSpring{k_true}, extra), plan, Noise{}, seed));
+}
+
+template <class Damping, class Extra>
+ResidualSurface memory_surface(Kind kind, const Damping& damping, const Extra& extra, unsigned seed) {
+  const DataSet d = memory_records(kind, damping, extra, seed);
+  const EquationErrorData ee = equation_error_data(d, d.train);
+  TestModel model;
+  model.m = d.m;
+  model.M = M_true;
+  for (const auto& law : default_start_laws()) model.set_active(std::size_t(TestModel::law_index(law)), true);
+  model.set_value("linear_damping.c1", c1_true);
+  model.set_value("coulomb_friction.fs", fs_true);
+  model.set_value("linear_stiffness.k", kind == Kind::stepped_stiff_rig ? 4e4 : k_true);
+  return residual_surface(model, d, ee);
+}
+
+const std::vector<Kind>& all_kinds() {
+  static const std::vector<Kind> kinds{Kind::stepped_base, Kind::stepped_stiff_rig, Kind::multisine_force,
+                                       Kind::random_base, Kind::chirp_force};
+  return kinds;
+}
+
+template <class Extra>
+void check_no_memory(const char* what, const Extra& extra, unsigned seed) {
+  for (Kind kind : all_kinds()) {
+    const ResidualSurface r = memory_surface(kind, base_damping(), extra, seed++);
+    INFO(what << ", excitation " << int(kind) << ": hysteresis share " << r.hysteresis_share << ", lag share "
+              << r.lag_share << ", unsigned " << r.history_share << "; " << describe(r));
+    WARN(what << ", excitation " << int(kind) << ": hysteresis share " << r.hysteresis_share << ", lag share " << r.lag_share
+              << ", chance " << r.history_chance);
+    REQUIRE(r.note.empty());
+    CHECK_FALSE(surface_shows_memory(r));
+  }
+}
+
+// Every kind but the stiff rig's stepped sines: there the derivative estimate's frequency-dependent
+// error falls with the travel in most cells and hides hysteresis (the gate stays shut and the loop
+// tries the laws with states only if the others leave the residual unexplained).
+template <class MemoryLaw>
+void check_memory(const char* what, const MemoryLaw& law, unsigned seed) {
+  for (Kind kind : all_kinds()) {
+    if (kind == Kind::stepped_stiff_rig) continue;
+    const ResidualSurface r = memory_surface(kind, Forces(LinearViscous{c1_true}, law), NoForce{}, seed++);
+    INFO(what << ", excitation " << int(kind) << ": hysteresis share " << r.hysteresis_share << ", lag share "
+              << r.lag_share << "; " << describe(r));
+    WARN(what << ", excitation " << int(kind) << ": hysteresis share " << r.hysteresis_share << ", lag share " << r.lag_share
+              << ", chance " << r.history_chance);
+    REQUIRE(r.note.empty());
+    CHECK(surface_shows_memory(r));
+  }
+}
+}  // namespace
+
+TEST_CASE("residual surface memory gate: no memory read into memoryless records of any excitation kind") {
+  check_no_memory("linear rig", NoForce{}, 41);
+  check_no_memory("cubic stiffness", CubicSpring{2e6}, 51);
+  check_no_memory("quadratic damping", QuadraticViscous{20.0}, 61);
+  check_no_memory("end stops", EndStops{2e5, 0.004}, 71);
+  check_no_memory("asymmetric damping", AsymmetricDamping{1.5}, 81);
+}
+
+TEST_CASE("residual surface memory gate: memory found in hysteresis records of every excitation kind") {
+  check_memory("Dahl", DahlFriction{1.0, 5e-4}, 91);
+  check_memory("LuGre", [] { LuGreFriction l; l.fc = 1.0; l.z_ps = 3e-4; return l; }(), 101);
+  check_memory("Maxwell-slip", [] { MaxwellSlipFriction<> l; l.fc = 1.0; l.z_ps = 1e-3; return l; }(), 111);
+}

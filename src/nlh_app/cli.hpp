@@ -150,7 +150,7 @@ int run(int argc, char** argv, const std::string& description, const std::functi
   bool quiet = false;
   try {
     setup(app);
-    app.add_flag("--quiet", quiet, "no progress on stderr (it is shown only on a terminal anyway)");
+    app.add_flag("--quiet", quiet, "no progress on stderr (on a terminal a bar; in a log a line per stage, or every 30 s of a long sweep)");
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
     return app.exit(e);

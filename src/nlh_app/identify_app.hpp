@@ -122,6 +122,7 @@ inline nlohmann::json residual_surface_json(const ResidualSurface& r) {
                      {"forward_energy_share", num(r.forward_energy_share)},
                      {"forward_sample_share", num(r.forward_sample_share)}}},
           {"memory", {{"function_share", num(r.function_share)}, {"history_share", num(r.history_share)},
+                      {"hysteresis_share", num(r.hysteresis_share)}, {"lag_share", num(r.lag_share)},
                       {"history_chance", num(r.history_chance)}}}};
 }
 
@@ -462,8 +463,8 @@ inline int identify_main(const IdentifyArgs& a) {
   }
   o.output_error.threads = a.threads;
   o.memory_laws = parse_memory_laws(a.memory_laws);
-  // progress lines on a terminal only (not in logs or pipes), never with --quiet
-  if (progress_allowed() && ::isatty(2)) o.progress = [](const std::string& line) { std::cerr << line << "\n"; };
+  // a line per stage (start, round, candidate) on stderr, in logs too: a long batch job shows where it is
+  if (progress_allowed()) o.progress = [](const std::string& line) { std::cerr << line << std::endl; };
   const Identification<IdModel> id = identify<IdModel>(d, o);
   const ResidualSurface &sb = id.surface_before, &sa = id.surface_after;
 

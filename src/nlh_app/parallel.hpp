@@ -1,5 +1,6 @@
-// Parallel map over indices with a deterministic result order, and a progress
-// bar with the time left on stderr, shown only when stderr is a terminal.
+// Parallel map over indices with a deterministic result order, and progress with
+// the time left on stderr: a bar on a terminal; in a log or a pipe, where a
+// redrawn bar would be noise, a plain line at most every log_interval_s.
 #pragma once
 #include <unistd.h>
 
@@ -22,33 +23,41 @@ inline std::atomic<bool>& progress_allowed() {
   return allowed;
 }
 
-/// "label [#####     ] done/total  elapsed, ~left" on stderr, redrawn at most five times a
-/// second, only when stderr is a terminal (never in files or pipes, never with --quiet).
+/// On a terminal "label [#####     ] done/total  elapsed, ~left", redrawn at most five times a
+/// second; otherwise "label: done/total done, elapsed, ~left" at most every log_interval_s (a
+/// run shorter than that writes nothing). Never with --quiet.
 class Progress {
   using Clock = std::chrono::steady_clock;
 
  public:
+  static constexpr double log_interval_s = 30.0;
   Progress(std::size_t total, const char* label)
-      : total_(total), label_(label), on_(total > 1 && progress_allowed() && ::isatty(2)), start_(Clock::now()) {}
+      : total_(total), label_(label), on_(total > 1 && progress_allowed()), terminal_(::isatty(2) != 0),
+        start_(Clock::now()) {}
   void tick() {
     const std::size_t done = ++done_;
     if (!on_) return;
     std::lock_guard<std::mutex> lock(mutex_);
     const double elapsed = std::chrono::duration<double>(Clock::now() - start_).count();
-    if (done < total_ && elapsed - drawn_at_ < 0.2) return;
+    const double since = elapsed - std::max(0.0, drawn_at_);
+    if (terminal_ ? done < total_ && since < 0.2 : since < log_interval_s) return;
     drawn_at_ = elapsed;
-    const int width = 30, filled = int(width * done / total_);
     const double left = elapsed / double(done) * double(total_ - done);
-    std::fprintf(stderr, "\r%s [%.*s%*s] %zu/%zu  %.0f s, ~%.0f s left   ", label_, filled,
-                 "##############################", width - filled, "", done, total_, elapsed, left);
-    if (done == total_) std::fprintf(stderr, "\n");
+    if (terminal_) {
+      const int width = 30, filled = int(width * done / total_);
+      std::fprintf(stderr, "\r%s [%.*s%*s] %zu/%zu  %.0f s, ~%.0f s left   ", label_, filled,
+                   "##############################", width - filled, "", done, total_, elapsed, left);
+      if (done == total_) std::fprintf(stderr, "\n");
+    } else {
+      std::fprintf(stderr, "%s: %zu/%zu done, %.0f s, ~%.0f s left\n", label_, done, total_, elapsed, left);
+    }
     std::fflush(stderr);
   }
 
  private:
   std::size_t total_;
   const char* label_;
-  bool on_;
+  bool on_, terminal_;
   Clock::time_point start_;
   double drawn_at_ = -1.0;  // s since start of the last redraw
   std::atomic<std::size_t> done_{0};

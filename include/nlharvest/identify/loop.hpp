@@ -67,12 +67,6 @@ struct IdentifyOptions {
   enum class MemoryLaws { when_needed, always, never } memory_laws = MemoryLaws::when_needed;
 };
 
-/// The residual depends on the travel since the last velocity reversal at the same (z, z'):
-/// the gate for trying laws with internal states (the memory clause of describe()).
-inline bool surface_shows_memory(const ResidualSurface& r) {
-  return r.note.empty() && r.history_share >= r.options.memory_share && r.history_share > 5 * r.history_chance;
-}
-
 struct ParameterEstimate {
   double value = 0, standard_error = std::numeric_limits<double>::quiet_NaN();
 };
@@ -332,8 +326,8 @@ class IdentificationLoop {
     hold_back_memory_laws();
     if (deferred_.empty()) return;
     memory_verdict_ = "the residual after round " + std::to_string(round) + " shows no memory (the travel since the "
-                      "last velocity reversal explains " + detail::num_text(100 * surface.history_share) +
-                      "% of the scatter in the cells of its residual surface)";
+                      "last velocity reversal explains " + detail::num_text(100 * surface.hysteresis_share) +
+                      "% of the scatter in the cells of its residual surface with the sign of hysteresis)";
     out_.notes.push_back("held back again: " + deferred_names() + " (laws with internal states; " + memory_verdict_ + ")");
     say(out_.notes.back());
   }
@@ -352,7 +346,8 @@ class IdentificationLoop {
     const bool memory = surface_shows_memory(surface);
     memory_verdict_ = std::string("the start model's residual ") + (memory ? "shows" : "shows no") +
                       " memory (the travel since the last velocity reversal explains " +
-                      detail::num_text(100 * surface.history_share) + "% of the scatter in the cells of its residual surface; "
+                      detail::num_text(100 * surface.hysteresis_share) + "% of the scatter in the cells of its residual "
+                      "surface with the sign of hysteresis, " + detail::num_text(100 * surface.lag_share) + "% with a lag's; "
                       "threshold " + detail::num_text(100 * surface.options.memory_share) + "%, by chance " +
                       detail::num_text(100 * surface.history_chance) + "%)";
     if (o_.memory_laws == ML::always || (memory && o_.memory_laws == ML::when_needed)) {
@@ -1089,10 +1084,11 @@ class IdentificationLoop {
                   o_.start_failure_nrmse, o_.starts_per_candidate, 100 * o_.min_holdout_improvement, o_.drop_sigmas,
                   o_.drop_sigmas, 50 * o_.min_holdout_improvement, o_.unexplained_ratio);
     return std::string(r) + "; laws with internal states (friction with memory, each simulation a stiff integration) "
-                            "are candidates from the first round when the start model's residual depends on the travel "
-                            "since the last velocity reversal (at least " +
+                            "are candidates from the first round when the start model's residual grows with the travel "
+                            "since the last velocity reversal at the same (z, z'), as hysteresis makes it (at least " +
            detail::num_text(100 * ResidualSurfaceOptions{}.memory_share) +
-           "% of the scatter inside the cells of its residual surface, and 5 times what chance gives), and stay "
+           "% of the scatter inside the cells of its residual surface, twice what chance gives and twice what it "
+           "explains with the opposite sign, a lag's), and stay "
            "candidates while the residual after each accepted round still does; otherwise, or once held back again, "
            "they are tried, in further rounds, only if the rounds without them leave the residual unexplained; "
            "when after a round the model still explains less than half of the output variance (the failure test "

@@ -17,8 +17,13 @@
 // internal states (friction with memory) are not functions of (z, z'): their
 // force is integrated along each record's motion (IdentifiedModel::law_force_along)
 // and binned like the residual. Memory the model lacks shows as scatter inside
-// the cells that the travel since the last velocity reversal explains.
-// describe() says it in one sentence.
+// the cells that the travel since the last velocity reversal explains, with the
+// sign passive hysteresis gives it: at the same (z, z') the force is larger the
+// farther the mass has travelled since it reversed (each branch of a hysteresis
+// loop rises along the motion). A filter, a delay or a frequency-dependent
+// estimation error makes the residual lag instead, with the opposite sign, and
+// on stepped sines travel and frequency go together in every cell: an unsigned
+// share mistakes those for memory. describe() says it in one sentence.
 #pragma once
 #include <Eigen/Dense>
 
@@ -69,7 +74,9 @@ struct ResidualSurfaceOptions {
   double dominant_share = 0.5;     // a part holding this share of the surface energy dominates
   double propose_share = 0.3;      // a law explaining this share of the surface is proposed
   double concentration = 2.0;      // a location holding this multiple of its sample share is named
-  double memory_share = 0.25;      // travel since the last reversal explaining this share of the scatter: memory
+  double memory_share = 0.03;      // travel since the last reversal explaining this share of the scatter, with
+                                   // the sign of passive hysteresis (and twice what it explains with the
+                                   // opposite sign, twice what chance gives): memory
   // Low-pass the model's forces along the record with the filter that made z'' and the drive, as
   // the measured forces were: otherwise a set-valued law's jump, which the filtered drive shows
   // smeared over the filter's width, leaves its own shape in the surface at every reversal.
@@ -132,8 +139,10 @@ struct ResidualSurface {
   double outer_concentration = 0;             // outside radius 0.7 of the normalised phase plane (large amplitude)
   double forward_energy_share = 0.5, forward_sample_share = 0.5;   // while z' > 0
   double history_share = 0;         // of the scatter inside cells (slope across the cell removed), explained by
-                                    // the travel since the last reversal
-  double history_chance = 0;        // what that share is by chance (cells / samples)
+                                    // the travel since the last reversal, whatever its sign
+  double hysteresis_share = 0;      // ... by cells where the residual grows with the travel (passive hysteresis)
+  double lag_share = 0;             // ... by cells where it falls with the travel (a lag: filter, delay)
+  double history_chance = 0;        // what a share is by chance (cells / samples)
   ResidualSurfaceOptions options;
 };
 
@@ -450,24 +459,31 @@ inline void memory(const SurfaceSamples& s, ResidualSurface& out) {
     x << 1.0, s.u[i], s.w[i], s.data->samples[i].a, s.travel[i], s.e[i];
     moments[std::size_t(s.cell[i])] += x * x.transpose();
   }
-  // residual sum of squares of e regressed on the first k regressors, in one cell
-  const auto rss = [](const Mat6& m, int k) {
+  // e regressed on the first k regressors, in one cell: the residual sum of squares and the coefficients
+  const auto fit = [](const Mat6& m, int k, Eigen::VectorXd* x = nullptr) {
     const Eigen::MatrixXd A = m.topLeftCorner(k, k);
     const Eigen::VectorXd b = m.block(0, 5, k, 1);
-    const Eigen::VectorXd x = A.completeOrthogonalDecomposition().solve(b);
-    return std::max(0.0, m(5, 5) - b.dot(x));
+    const Eigen::VectorXd c = A.completeOrthogonalDecomposition().solve(b);
+    if (x) *x = c;
+    return std::max(0.0, m(5, 5) - b.dot(c));
   };
-  double all = 0, scatter = 0, known = 0, with_travel = 0, samples = 0;
+  double all = 0, scatter = 0, known = 0, rising = 0, falling = 0, samples = 0;
   for (const Mat6& m : moments) {
     if (m(0, 0) < 6) continue;
     all += m(5, 5);
-    scatter += rss(m, 1);
-    known += rss(m, 4);
-    with_travel += rss(m, 5);
+    scatter += fit(m, 1);
+    const double before = fit(m, 4);
+    Eigen::VectorXd x;
+    const double explained = std::max(0.0, before - fit(m, 5, &x));
+    known += before;
+    (x[4] > 0 ? rising : falling) += explained;
     samples += m(0, 0);
   }
+  const auto share = [&](double part) { return known > 0 ? std::clamp(part / known, 0.0, 1.0) : 0.0; };
   out.function_share = all > 0 ? std::clamp(1.0 - scatter / all, 0.0, 1.0) : 0.0;
-  out.history_share = known > 0 ? std::clamp(1.0 - with_travel / known, 0.0, 1.0) : 0.0;
+  out.history_share = share(rising + falling);
+  out.hysteresis_share = share(rising);
+  out.lag_share = share(falling);
   out.history_chance = samples > 0 ? double(out.cells_filled) / samples : 0.0;
 }
 
@@ -639,6 +655,17 @@ ResidualSurface residual_surface(const Model& model, const DataSet& d, const Equ
   return out;
 }
 
+/// The residual has memory the model lacks: at the same (z, z') it grows with the travel since the
+/// last velocity reversal, as passive hysteresis makes it, in a share of the cells' scatter of at
+/// least `memory_share`, twice what chance gives and twice the share that falls with the travel.
+/// Where a frequency-dependent error (a filter, a delay, the derivative estimate near the sampling
+/// limit) makes most cells fall, hysteresis cannot be read this way and the gate stays shut: the
+/// loop then tries the laws with states only if the others leave the residual unexplained.
+inline bool surface_shows_memory(const ResidualSurface& r) {
+  const double share = r.hysteresis_share;
+  return r.note.empty() && share >= r.options.memory_share && share > 2 * r.history_chance && share > 2 * r.lag_share;
+}
+
 /// Laws proposed by the surface: those explaining at least `propose_share` of it, when it is beyond the noise.
 inline std::vector<SurfaceCandidate> proposed_candidates(const ResidualSurface& r) {
   std::vector<SurfaceCandidate> out;
@@ -710,9 +737,13 @@ inline std::string where_phrase(const ResidualSurface& r) {
   if (r.function_share < 0.5)
     s += (s.empty() ? "" : "; ") + std::string("only ") + share_text(r.function_share) +
          " of the residual energy is a function of (z, z')";
-  if (r.history_share >= r.options.memory_share && r.history_share > 5 * r.history_chance)
-    s += (s.empty() ? "" : "; ") + std::string("at the same (z, z') it depends on the travel since the last velocity reversal (") +
-         share_text(r.history_share) + " of the scatter, " + share_text(r.history_chance) + " by chance): memory, as in hysteresis";
+  if (surface_shows_memory(r))
+    s += (s.empty() ? "" : "; ") + std::string("at the same (z, z') it grows with the travel since the last velocity reversal (") +
+         share_text(r.hysteresis_share) + " of the scatter, " + share_text(r.history_chance) + " by chance): memory, as in hysteresis";
+  else if (r.lag_share >= r.options.memory_share && r.lag_share > 2 * r.history_chance && r.lag_share > 2 * r.hysteresis_share)
+    s += (s.empty() ? "" : "; ") + std::string("at the same (z, z') it falls with the travel since the last velocity reversal (") +
+         share_text(r.lag_share) + " of the scatter): it lags the motion, as a frequency-dependent error (a filter, a delay, the derivative "
+         "estimate) makes it, not as hysteresis does";
   return s;
 }
 }  // namespace detail
