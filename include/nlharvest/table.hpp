@@ -38,6 +38,7 @@ inline InputError input_error(const std::string& file, std::size_t line, std::si
 struct Table {
   std::string file;
   std::map<std::string, std::string> metadata;  // from '# key: value' lines
+  std::map<std::string, std::size_t> metadata_lines;  // the source line of each metadata key
   std::vector<std::string> names;               // without units: "z" for a header "z [mm]"
   std::vector<std::string> units;                // SI unit after conversion ("m"), "" when none was given
   std::vector<std::vector<double>> columns;
@@ -192,8 +193,11 @@ inline Table parse_table(std::istream& in, const std::string& file) {
     if (s[0] == '#') {
       const std::string body = detail::trim(s.substr(1));
       const auto colon = body.find(':');
-      if (colon != std::string::npos && colon > 0 && body.find(' ') > colon)
-        t.metadata[detail::trim(body.substr(0, colon))] = detail::trim(body.substr(colon + 1));
+      if (colon != std::string::npos && colon > 0 && body.find(' ') > colon) {
+        const std::string key = detail::trim(body.substr(0, colon));
+        t.metadata[key] = detail::trim(body.substr(colon + 1));
+        t.metadata_lines[key] = lineno;
+      }
       continue;
     }
     if (!header) {

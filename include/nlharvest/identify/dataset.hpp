@@ -242,6 +242,32 @@ inline void set_mass(DataSet& d, const DataSetOptions& o) {
   }
 }
 
+/// What a channel's filter means for its noise floor, as a note ("" when the channel is not cut).
+inline std::string cut_note(const Record& r, const char* channel, const char* unit, const NoiseEstimate& e) {
+  if (!e.cut.any()) return "";
+  char buf[480];
+  std::string s = "record " + r.name + ": ";
+  if (e.stated) {
+    s += "filter stated in the metadata (" + r.metadata.at("filter") + "), so the " + channel + " noise floor is read inside its pass band";
+  } else {
+    s += std::string(channel) + " spectrum falls by ";
+    if (e.cut.low_passed()) std::snprintf(buf, sizeof buf, "%.1f decades above %.4g Hz", e.high_depth_decades, e.cut.high_hz), s += buf;
+    if (e.cut.low_passed() && e.cut.high_passed()) s += " and by ";
+    if (e.cut.high_passed()) std::snprintf(buf, sizeof buf, "%.1f decades below %.4g Hz", e.low_depth_decades, e.cut.low_hz), s += buf;
+    s += ": the record was " + e.cut.kind();
+  }
+  if (!e.cut.low_passed())
+    std::snprintf(buf, sizeof buf, "; the top of the spectrum is intact: noise floor %.3g %s from the 4th differences", e.sd, unit);
+  else if (e.known)
+    std::snprintf(buf, sizeof buf, "; noise floor %.3g %s read from the flat part %.4g-%.4g Hz (the 4th differences, "
+                  "reading the cut part, give %.3g %s)", e.sd, unit, e.read_lo_hz, e.read_hi_hz, e.fourth_difference_sd, unit);
+  else
+    std::snprintf(buf, sizeof buf, "; no flat part above the signal inside the pass band: the noise floor is unknown "
+                  "(%.3g %s, from the cut part, is a lower bound only), so the residual is not compared with it",
+                  e.sd, unit);
+  return s + buf;
+}
+
 /// One preprocessing for every record (the options' cutoffs, else the widest any record needs).
 inline void prepare_records(DataSet& d, const DataSetOptions& o) {
   const DataSetCutoffs cut = choose_cutoffs(d.records, o.preprocess);
@@ -267,7 +293,13 @@ inline void prepare_records(DataSet& d, const DataSetOptions& o) {
                   o.preprocess.drive_cutoff_hz, d.preprocessing.drive_cutoff_hz);
     d.notes.push_back(buf);
   }
-  for (const Record& r : d.records) d.prepared.push_back(preprocess(r, d.preprocessing));
+  for (const Record& r : d.records) {
+    d.prepared.push_back(preprocess(r, d.preprocessing));
+    const char* excitation_unit = r.drive == Drive::force ? "N" : "m/s^2";
+    for (const std::string& note : {cut_note(r, "z", "m", d.prepared.back().z_noise),
+                                    cut_note(r, "excitation", excitation_unit, d.prepared.back().excitation_noise)})
+      if (!note.empty()) d.notes.push_back(note);
+  }
 }
 
 /// The controller of closed-loop records: options, else the records' metadata (controller_kp,

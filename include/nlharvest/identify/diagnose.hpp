@@ -37,6 +37,7 @@ struct RecordDiagnosis {
   double noise_m = 0;                                // noise floor: hypot of the two below
   double z_noise_m = 0;                              // z sensor noise estimate
   double input_noise_m = 0;                          // what the excitation sensor's noise moves the simulated z
+  bool noise_known = true;                           // false: the noise floor above is a lower bound only
 };
 
 struct Diagnosis {
@@ -44,7 +45,10 @@ struct Diagnosis {
   double z_noise_floor_m = 0;            // ... of the z sensor noise alone
   double input_noise_floor_m = 0;        // ... of the input noise alone (input_noise_response)
   double output_residual_rms_m = 0;      // training rms(z_sim - z)
-  double residual_to_noise = 0;          // the two above, divided
+  double residual_to_noise = 0;          // the two above, divided; NaN when the noise floor is unknown
+  // why the noise floor is unknown (a record's spectrum was cut with no flat part above the signal:
+  // the floor above is then a lower bound, and a ratio to it would be an artefact); empty when known
+  std::string noise_floor_unknown;
   double force_residual_rms_N = 0;       // equation-error residual, training, steady parts
   double odd_fraction = std::numeric_limits<double>::quiet_NaN();   // odd / (odd + even) harmonic energy, pooled
   double reversal_concentration = 0;     // residual energy share / time share where |v| < 0.1 max|v|
@@ -92,6 +96,26 @@ std::vector<std::array<double, 2>> noise_floors(const Model& model, const DataSe
   g.input_noise_floor_m = n > 0 ? std::sqrt(u2 / n) : 0.0;
   g.noise_floor_m = std::hypot(g.z_noise_floor_m, g.input_noise_floor_m);
   return out;
+}
+
+/// Why the noise floor of the records behind `segs` is unknown, "" when it is known: a z or excitation
+/// channel whose spectrum was cut by a filter with no flat part left above the signal (its floor is then
+/// a lower bound only, and the residual's ratio to it says nothing).
+inline std::string unknown_noise_floor(const DataSet& d, const std::vector<Segment>& segs) {
+  std::string z, excitation;
+  std::vector<std::size_t> seen;
+  for (const Segment& s : segs) {
+    if (std::find(seen.begin(), seen.end(), s.record) != seen.end()) continue;
+    seen.push_back(s.record);
+    const PreparedRecord& p = d.prepared[s.record];
+    if (!p.z_noise.known) z += (z.empty() ? "" : ", ") + d.records[s.record].name;
+    if (!p.excitation_noise.known) excitation += (excitation.empty() ? "" : ", ") + d.records[s.record].name;
+  }
+  if (z.empty() && excitation.empty()) return "";
+  std::string who = z.empty() ? "" : "the z noise floor of " + z;
+  if (!excitation.empty()) who += (who.empty() ? "" : " and ") + std::string("the excitation noise floor of ") + excitation;
+  return who + " is a lower bound only (the spectrum was cut by a filter and no flat part is left above the "
+               "signal): the residual is not compared with the noise floor, so it is not called unexplained";
 }
 
 namespace detail {
@@ -212,7 +236,10 @@ Diagnosis diagnose(const Model& model, const DataSet& d, const Evaluation& ev, c
   Diagnosis g;
   const auto floors = noise_floors(model, d, ev, segs, g, threads);
   g.output_residual_rms_m = detail::segments_output_rms(d, ev, segs);
-  g.residual_to_noise = g.noise_floor_m > 0 ? g.output_residual_rms_m / g.noise_floor_m : 0.0;
+  g.noise_floor_unknown = unknown_noise_floor(d, segs);
+  g.residual_to_noise = !g.noise_floor_unknown.empty() ? std::numeric_limits<double>::quiet_NaN()
+                        : g.noise_floor_m > 0          ? g.output_residual_rms_m / g.noise_floor_m
+                                                       : 0.0;
   detail::ResidualPool pool;
   for (std::size_t k = 0; k < segs.size(); ++k) {
     const Segment& s = segs[k];
@@ -223,6 +250,7 @@ Diagnosis diagnose(const Model& model, const DataSet& d, const Evaluation& ev, c
     rd.z_noise_m = floors[k][0];
     rd.input_noise_m = floors[k][1];
     rd.noise_m = std::hypot(rd.z_noise_m, rd.input_noise_m);
+    rd.noise_known = d.prepared[s.record].z_noise.known && d.prepared[s.record].excitation_noise.known;
     rd.output_residual_rms_m = detail::segments_output_rms(d, ev, {Segment{s.record, 0, rec.t.size()}});
     const auto steady = detail::steady_part(s, rec, d.prepared[s.record]);
     if (!steady) continue;

@@ -234,6 +234,207 @@ inline ResponseBand response_band(const std::vector<double>& x, double fs, doubl
   return b;
 }
 
+/// The noise floor of a channel, and the filter its spectrum shows it went through. A band-passed or
+/// low-passed record has lost the top of its spectrum, where the white floor is read (noise_floor):
+/// the floor is then read from the flat part of the spectrum left between the signal and the cut, or
+/// is unknown when the signal reaches the cut.
+struct NoiseEstimate {
+  double sd = 0;             // standard deviation of the white noise at the floor's level (before the filter);
+                             // when !known only a lower bound (what the cut part shows)
+  bool known = true;
+  FilterBand cut;            // the pass band: stated in the metadata, or detected (none: not cut)
+  bool stated = false;       // cut is the metadata's, not a detection
+  double low_depth_decades = 0, high_depth_decades = 0;  // detected: how far the spectrum past each edge
+                                                         // lies below the level inside the band
+  double read_lo_hz = 0, read_hi_hz = 0;                 // where the floor was read (0: from 4th differences)
+  double fourth_difference_sd = 0;                       // noise_floor() of the channel, for comparison
+};
+
+namespace detail {
+/// Bands of 1/8 octave from bin 4 (above the window's main lobe around 0 Hz), each at the median of its
+/// bins' densities (robust to lines); f_hz at the band's geometric centre.
+struct SpectralBand {
+  std::size_t begin = 0, end = 0;
+  double f_lo_hz = 0, f_hi_hz = 0, f_hz = 0, level = 0;
+};
+inline std::vector<SpectralBand> octave_bands(const Spectrum& s) {
+  std::vector<SpectralBand> out;
+  std::vector<double> v;
+  const std::size_t K = s.density.size();
+  for (std::size_t b = 4; b < K;) {
+    const std::size_t e = std::min(K, std::max(b + 1, std::size_t(std::ceil(double(b) * std::pow(2.0, 0.125)))));
+    v.assign(s.density.begin() + long(b), s.density.begin() + long(e));
+    std::nth_element(v.begin(), v.begin() + long(v.size() / 2), v.end());
+    out.push_back({b, e, double(b) * s.df, double(e - 1) * s.df, std::sqrt(double(b) * double(e - 1)) * s.df,
+                   v[v.size() / 2]});
+    b = e;
+  }
+  return out;
+}
+inline double median_of(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  std::nth_element(v.begin(), v.begin() + long(v.size() / 2), v.end());
+  return v[v.size() / 2];
+}
+
+/// Least-squares slope of log level against log frequency over the bands [lo, hi]: 0 for white
+/// noise, -4 for a structure's displacement above its last mode.
+inline double log_slope(const std::vector<SpectralBand>& b, std::size_t lo, std::size_t hi) {
+  double sx = 0, sy = 0, sxx = 0, sxy = 0, n = 0;
+  for (std::size_t j = lo; j <= hi && j < b.size(); ++j) {
+    const double x = std::log10(b[j].f_hz), y = std::log10(std::max(b[j].level, 1e-300));
+    sx += x, sy += y, sxx += x * x, sxy += x * y, n += 1;
+  }
+  const double den = n * sxx - sx * sx;
+  return den > 0 ? (n * sxy - sx * sy) / den : 0.0;
+}
+
+/// A filter's edge in the band levels.
+struct CutEdge {
+  double hz = 0, depth_decades = 0;
+};
+
+/// How a cut is told from a band-limited signal above a white floor, which also falls by decades
+/// at its band's edge. A low-pass leaves no white floor above its edge: the spectrum's top octave
+/// (or what lies above the stop side, when higher) keeps falling, steeper than f^-3, or lies at the rounding of the numbers
+/// (`rounding_floor`: the 4th differences read below 1e-7 of the signal's range, finer than any
+/// sensor). A high-pass removes the sensor's noise too: the spectrum below its edge lies 2 decades
+/// below the white level inside the band (`white_level`).
+struct CutTest {
+  bool upper = true;
+  bool rounding_floor = false;
+  double white_level = HUGE_VAL;
+};
+
+/// Ratio of the lowest level over the half octave on the pass side of band j to the highest over
+/// the octave beyond one octave away on the stop side (0 when band j does not qualify, see CutTest).
+inline double cut_ratio(const std::vector<SpectralBand>& b, std::size_t j, const CutTest& t) {
+  const double f = b[j].f_hz, half = std::sqrt(2.0);
+  double pass_min = HUGE_VAL, stop_max = 0;
+  std::size_t n_pass = 0, n_stop = 0, beyond = b.size();
+  for (std::size_t i = 0; i < b.size(); ++i) {
+    const double x = b[i].f_hz;
+    const bool pass = t.upper ? x >= f / half && x <= f : x >= f && x <= f * half;
+    const bool stop = t.upper ? x >= 2 * f && x <= 4 * f : x <= 0.5 * f && x >= 0.25 * f;
+    if (pass) pass_min = std::min(pass_min, b[i].level), ++n_pass;
+    if (stop) stop_max = std::max(stop_max, b[i].level), ++n_stop, beyond = std::min(beyond, i);
+  }
+  // exact zeros past the edge: a constant or a rounding-free synthetic signal, not a filter to detect
+  if (n_pass < 2 || n_stop < 2 || !(stop_max > 0)) return 0.0;
+  if (t.upper && !t.rounding_floor) {
+    // the top octave (from the stop side on when that lies higher, at least the top 3 bands)
+    std::size_t top = std::min(beyond, b.size() >= 3 ? b.size() - 3 : 0);
+    while (top + 3 < b.size() && b[top].f_hz < 0.5 * b.back().f_hi_hz) ++top;
+    if (!(log_slope(b, top, b.size() - 1) < -3)) return 0.0;
+  }
+  if (!t.upper && !(stop_max <= 1e-2 * t.white_level)) return 0.0;
+  return pass_min / stop_max;
+}
+
+/// The edge of a low-pass (t.upper) or high-pass cut: the band whose cut_ratio is largest, when it is
+/// 2.5 decades (a high-pass: 2) or more: a fall steeper than f^-8 (f^-6.6), where a structure's
+/// displacement falls as f^-4 above its last mode and rises no faster than f^4 below its first, and
+/// a 4th-order Butterworth run forward and backward falls 4.8 decades per octave. A high-pass edge
+/// lies a few bins from 0 Hz, where the window's main lobe (4 bins) smears the fall: the lower
+/// threshold. The edge is where the spectrum first falls a decade below the median level of the
+/// pass side's half octave; the depth is how far the median past the edge lies below that level.
+inline CutEdge cut_edge(const std::vector<SpectralBand>& b, const CutTest& t) {
+  double best = 0;
+  std::size_t at = 0;
+  for (std::size_t j = 0; j < b.size(); ++j)
+    if (const double r = cut_ratio(b, j, t); r > best) best = r, at = j;
+  CutEdge c;
+  if (!(best >= std::pow(10.0, t.upper ? 2.5 : 2.0))) return c;
+  const double f = b[at].f_hz, half = std::sqrt(2.0);
+  std::vector<double> pass, past;
+  for (const SpectralBand& x : b)
+    if (t.upper ? x.f_hz >= f / half && x.f_hz <= f : x.f_hz >= f && x.f_hz <= f * half) pass.push_back(x.level);
+  const double level = median_of(pass);
+  std::size_t k = at;
+  if (t.upper)
+    while (k + 1 < b.size() && b[k].level >= 0.1 * level) ++k;
+  else
+    while (k > 0 && b[k].level >= 0.1 * level) --k;
+  c.hz = t.upper ? b[k].f_lo_hz : b[k].f_hi_hz;
+  for (std::size_t i = 0; i < b.size(); ++i)
+    if (t.upper ? i >= k : i <= k) past.push_back(b[i].level);
+  c.depth_decades = std::log10(level / std::max(median_of(past), 1e-300));
+  return c;
+}
+
+/// Reads the white floor from the flat part of the spectrum below top_hz: the half octave below it
+/// must be flat (every band within a factor 3 of its median, and no trend steeper than f^-1 or f^1)
+/// and a decade or more below the spectrum's highest band (a flat signal, such as band-limited noise
+/// driving the rig, is not taken for the sensor's floor); the part extends down while the bands stay
+/// within that factor, and the floor is the mean density over its bins. False when there is none.
+inline bool plateau_noise(const Spectrum& s, const std::vector<SpectralBand>& b, double top_hz, NoiseEstimate& e) {
+  std::vector<double> levels;
+  std::size_t lo = b.size(), hi = 0;
+  double peak = 0;
+  for (std::size_t j = 0; j < b.size(); ++j) {
+    peak = std::max(peak, b[j].level);
+    if (b[j].f_hz >= top_hz / std::sqrt(2.0) && b[j].f_hz <= top_hz) levels.push_back(b[j].level), lo = std::min(lo, j), hi = j;
+  }
+  if (levels.size() < 3) return false;
+  const double level = median_of(levels);
+  const auto flat = [&](double x) { return x >= level / 3 && x <= 3 * level; };
+  if (!(level > 0) || !(level <= 0.1 * peak) || !std::all_of(levels.begin(), levels.end(), flat) ||
+      std::abs(log_slope(b, lo, hi)) > 1)
+    return false;
+  while (lo > 0 && flat(b[lo - 1].level)) --lo;
+  double sum = 0;
+  for (std::size_t k = b[lo].begin; k < b[hi].end; ++k) sum += s.density[k];
+  e.sd = std::sqrt(sum / double(b[hi].end - b[lo].begin));
+  e.read_lo_hz = b[lo].f_lo_hz;
+  e.read_hi_hz = b[hi].f_hi_hz;
+  return true;
+}
+
+/// The lowest band level below f_hz: where the floor of a pass band lies at most.
+inline double lowest_level_below(const std::vector<SpectralBand>& b, double f_hz) {
+  double lowest = HUGE_VAL;
+  for (const SpectralBand& x : b)
+    if (x.f_hz <= f_hz) lowest = std::min(lowest, x.level);
+  return lowest;
+}
+}  // namespace detail
+
+/// Noise floor of x (sampled at fs) and the filter it went through: the `stated` pass band when given
+/// (a record's metadata; an empty band: stated unfiltered), else the cut its spectrum shows. Uncut, or
+/// cut only below the band, the floor is noise_floor(x); cut above the band, it is read from the flat
+/// part of the spectrum inside the pass band (below 0.7 of a stated edge, where a filter is still
+/// flat; below 0.6 of a detected one, which lies where the spectrum has already fallen a decade), and
+/// is unknown when there is none: the signal reaches the cut.
+inline NoiseEstimate estimate_noise(const std::vector<double>& x, double fs, const FilterBand* stated = nullptr) {
+  NoiseEstimate e;
+  e.sd = e.fourth_difference_sd = noise_floor(x);
+  const Spectrum s = prewhitened_spectrum(x, fs);
+  const std::vector<detail::SpectralBand> bands = detail::octave_bands(s);
+  if (stated) {
+    e.cut = *stated;
+    e.stated = true;
+  } else if (!x.empty()) {
+    const auto [lo, hi] = std::minmax_element(x.begin(), x.end());
+    detail::CutTest upper;
+    upper.rounding_floor = e.fourth_difference_sd <= 1e-7 * (*hi - *lo);
+    const detail::CutEdge high = detail::cut_edge(bands, upper);
+    e.cut.high_hz = high.hz, e.high_depth_decades = high.depth_decades;
+  }
+  const double top = (e.stated ? 0.7 : 0.6) * e.cut.high_hz;
+  if (e.cut.low_passed() && !detail::plateau_noise(s, bands, top, e)) e.known = false;
+  if (!e.stated) {
+    detail::CutTest lower;
+    lower.upper = false;
+    lower.white_level = e.known ? e.sd * e.sd : detail::lowest_level_below(bands, top);
+    const detail::CutEdge low = detail::cut_edge(bands, lower);
+    e.cut.low_hz = low.hz, e.low_depth_decades = low.depth_decades;
+  }
+  return e;
+}
+
+/// The stated filter of a record, if its metadata gives one.
+inline const FilterBand* stated_filter(const Record& r) { return r.filter_stated ? &r.filter : nullptr; }
+
 /// How records are filtered: chosen once for a data set (see choose_preprocessing)
 /// and stored with a fit, so that validation records are processed alike.
 struct PreprocessOptions {
@@ -257,12 +458,15 @@ inline double record_sample_rate(const Record& r) {
 struct Cutoffs {
   double derivative_hz = 0, drive_hz = 0;
   ResponseBand z_band, excitation_band;
+  NoiseEstimate z_noise, excitation_noise;
 };
 inline Cutoffs record_cutoffs(const Record& r, double fs, const PreprocessOptions& o = {}) {
   Cutoffs c;
   const double T = r.t.back() - r.t.front();
-  c.z_band = response_band(r.z, fs, noise_floor(r.z));
-  c.excitation_band = response_band(r.excitation, fs, noise_floor(r.excitation));
+  c.z_noise = estimate_noise(r.z, fs, stated_filter(r));
+  c.excitation_noise = estimate_noise(r.excitation, fs, stated_filter(r));
+  c.z_band = response_band(r.z, fs, c.z_noise.sd);
+  c.excitation_band = response_band(r.excitation, fs, c.excitation_noise.sd);
   const double lo = std::min(fs / 5, std::max(20.0 / T, fs / 1000)), hi = fs / 5;
   // where the signal sinks into the noise, with a margin; and far enough above the bulk of the
   // response that the filter leaves it unattenuated (the margin alone is tight when the band edge
@@ -318,8 +522,10 @@ struct PreparedRecord {
   double fit_window_s = 0.0;        // s, how long an output-error fit window must be
   double cutoff_hz = 0.0;           // Hz, low-pass cutoff used for derivatives (and the excitation beside them)
   double drive_cutoff_hz = 0.0;     // Hz, low-pass of the excitation that drives the simulation
-  double noise_z = 0.0;             // m, estimated standard deviation of the z sensor noise
+  double noise_z = 0.0;             // m, estimated standard deviation of the z sensor noise (a lower bound
+                                    // when !z_noise.known)
   double noise_excitation = 0.0;    // m/s^2 or N, the same for the excitation sensor (its noise drives the simulation)
+  NoiseEstimate z_noise, excitation_noise;   // how the two were read, and the filter the spectra show
   double noise_v = 0.0;             // m/s, that noise after filtering and differentiation
   std::vector<double> z, v, a;      // filtered displacement, velocity, acceleration
   std::vector<double> excitation;   // excitation filtered like z (base acceleration or force), for the equation error
@@ -394,8 +600,10 @@ inline PreparedRecord preprocess(const Record& r, const PreprocessOptions& o = {
   p.fit_window_s = std::max(o.fit_window_min_s, o.fit_window_cycles / slow_hz);
   p.cutoff_hz = o.cutoff_hz > 0 ? std::min(o.cutoff_hz, 0.45 * p.fs) : c.derivative_hz;
   p.drive_cutoff_hz = o.drive_cutoff_hz > 0 ? std::min(o.drive_cutoff_hz, 0.45 * p.fs) : c.drive_hz;
-  p.noise_z = noise_floor(r.z);
-  p.noise_excitation = noise_floor(r.excitation);
+  p.z_noise = c.z_noise;
+  p.excitation_noise = c.excitation_noise;
+  p.noise_z = c.z_noise.sd;
+  p.noise_excitation = c.excitation_noise.sd;
   p.z = zero_phase_lowpass(r.z, p.cutoff_hz, p.fs);
   p.excitation = zero_phase_lowpass(r.excitation, p.cutoff_hz, p.fs);
   p.drive = zero_phase_lowpass(r.excitation, p.drive_cutoff_hz, p.fs);

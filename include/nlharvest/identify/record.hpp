@@ -5,10 +5,14 @@
 // ignored. '# key: value' metadata: sample_rate_hz, mass_kg,
 // nominal_frequency_hz, nominal_amplitude_m (stepped sines; nothing requires
 // them), controller_kp, controller_kv, controller_gain (closed-loop drives;
-// without them the controller is fitted to the force, see make_dataset).
+// without them the controller is fitted to the force, see make_dataset),
+// filter (a filter the record passed through before it reached us:
+// `lowpass 2000 Hz`, `highpass 5 Hz`, `bandpass 5-2000 Hz` or `none`; the noise
+// floor is then read inside its pass band, see preprocess.hpp).
 #pragma once
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <limits>
 #include <map>
@@ -23,6 +27,17 @@ namespace nlh {
 
 enum class Drive { base_acceleration, force };
 
+/// A pass band [low_hz, high_hz] a record's channels went through before they reached us
+/// (low_hz 0: no high-pass edge; high_hz 0: no low-pass edge).
+struct FilterBand {
+  double low_hz = 0, high_hz = 0;
+  bool any() const { return low_hz > 0 || high_hz > 0; }
+  bool low_passed() const { return high_hz > 0; }
+  bool high_passed() const { return low_hz > 0; }
+  /// "low-passed", "high-passed" or "band-passed"
+  std::string kind() const { return low_passed() && high_passed() ? "band-passed" : low_passed() ? "low-passed" : "high-passed"; }
+};
+
 struct Record {
   std::string name, path;              // name = file stem
   std::vector<double> t, z;            // s, m
@@ -35,11 +50,59 @@ struct Record {
   double mass_kg = std::numeric_limits<double>::quiet_NaN();
   double nominal_frequency_hz = std::numeric_limits<double>::quiet_NaN();
   double nominal_amplitude_m = std::numeric_limits<double>::quiet_NaN();
+  FilterBand filter;                   // stated in the metadata ('filter'); none when not stated
+  bool filter_stated = false;          // a 'filter' line was given ('none' included)
   std::size_t size() const { return t.size(); }
 };
 
 /// Relative spread of the sampling interval tolerated before a record is called irregular.
 constexpr double sampling_tolerance = 0.1;
+
+namespace detail {
+/// A number followed by an optional "Hz" (as in "2000 Hz" or "5-2000 Hz"), from text[pos]; pos moves past it.
+inline bool read_hz(const std::string& text, std::size_t& pos, double& hz) {
+  const char* begin = text.c_str() + pos;
+  char* end = nullptr;
+  hz = std::strtod(begin, &end);
+  if (end == begin || !std::isfinite(hz)) return false;
+  pos += std::size_t(end - begin);
+  while (pos < text.size() && text[pos] == ' ') ++pos;
+  if (text.compare(pos, 2, "Hz") == 0 || text.compare(pos, 2, "hz") == 0) pos += 2;
+  while (pos < text.size() && text[pos] == ' ') ++pos;
+  return true;
+}
+
+/// The 'filter' metadata: "none", "lowpass F [Hz]", "highpass F [Hz]" or "bandpass F1-F2 [Hz]",
+/// every edge inside (0, fs/2).
+inline FilterBand parse_filter(const std::string& value, double fs, const std::string& file, std::size_t line) {
+  const auto fail = [&](const std::string& why) {
+    return input_error(file, line, 0, "metadata filter '" + value + "': " + why +
+                                          " (expected 'lowpass F Hz', 'highpass F Hz', 'bandpass F1-F2 Hz' or 'none')");
+  };
+  FilterBand f;
+  if (value == "none") return f;
+  const std::size_t space = value.find(' ');
+  const std::string kind = value.substr(0, space);
+  std::size_t pos = space == std::string::npos ? value.size() : space + 1;
+  double first = 0, second = 0;
+  if (kind != "lowpass" && kind != "highpass" && kind != "bandpass") throw fail("unknown filter kind '" + kind + "'");
+  if (!read_hz(value, pos, first)) throw fail("no frequency");
+  if (kind == "bandpass") {
+    if (pos >= value.size() || value[pos] != '-') throw fail("a band-pass needs two edges 'F1-F2'");
+    ++pos;
+    while (pos < value.size() && value[pos] == ' ') ++pos;
+    if (!read_hz(value, pos, second)) throw fail("no upper edge");
+  }
+  if (pos != value.size()) throw fail("unexpected '" + value.substr(pos) + "'");
+  f.low_hz = kind == "lowpass" ? 0.0 : first;
+  f.high_hz = kind == "lowpass" ? first : kind == "bandpass" ? second : 0.0;
+  for (double edge : {first, second})
+    if (edge != 0 && !(edge > 0 && edge < 0.5 * fs))
+      throw fail("edge " + std::to_string(edge) + " Hz is not inside (0, " + std::to_string(0.5 * fs) + ") Hz");
+  if (kind == "bandpass" && !(second > first)) throw fail("the upper edge must lie above the lower one");
+  return f;
+}
+}  // namespace detail
 
 inline Record record_from_table(const Table& table) {
   Record r;
@@ -88,6 +151,12 @@ inline Record record_from_table(const Table& table) {
     throw input_error(table.file, 0, 0, "metadata mass_kg must be > 0");
   r.nominal_frequency_hz = table.metadata_number("nominal_frequency_hz", r.nominal_frequency_hz);
   r.nominal_amplitude_m = table.metadata_number("nominal_amplitude_m", r.nominal_amplitude_m);
+  if (const auto it = table.metadata.find("filter"); it != table.metadata.end()) {
+    const auto line = table.metadata_lines.find("filter");
+    r.filter = detail::parse_filter(it->second, r.sample_rate_hz, table.file,
+                                    line == table.metadata_lines.end() ? 0 : line->second);
+    r.filter_stated = true;
+  }
   if (table.has("y")) r.y = table.column("y");
   if (table.has("a_base")) {
     r.drive = Drive::base_acceleration;

@@ -32,10 +32,14 @@ inline std::string parameters_block(const std::map<std::string, ParameterEstimat
 }
 inline std::string diagnosis_block(const Diagnosis& g) {
   std::ostringstream s;
-  s << "    output residual rms " << num(g.output_residual_rms_m) << " m = " << num(g.residual_to_noise, "%.3g")
-    << " x the noise floor (" << num(g.noise_floor_m) << " m: z sensor noise " << num(g.z_noise_floor_m)
-    << " m, excitation sensor noise through the model " << num(g.input_noise_floor_m) << " m)\n"
-    << "    force residual rms " << num(g.force_residual_rms_N) << " N; odd harmonic share " << num(g.odd_fraction, "%.3f")
+  s << "    output residual rms " << num(g.output_residual_rms_m) << " m";
+  if (g.noise_floor_unknown.empty())
+    s << " = " << num(g.residual_to_noise, "%.3g") << " x the noise floor (" << num(g.noise_floor_m)
+      << " m: z sensor noise " << num(g.z_noise_floor_m) << " m, excitation sensor noise through the model "
+      << num(g.input_noise_floor_m) << " m)\n";
+  else
+    s << "; noise floor unknown, at least " << num(g.noise_floor_m) << " m: " << g.noise_floor_unknown << "\n";
+  s << "    force residual rms " << num(g.force_residual_rms_N) << " N; odd harmonic share " << num(g.odd_fraction, "%.3f")
     << "; concentration near velocity reversals " << num(g.reversal_concentration, "%.2f")
     << ", near displacement extremes " << num(g.extreme_concentration, "%.2f") << " (1 = uniform)\n";
   if (!g.amplitude_change_not_applicable.empty())
