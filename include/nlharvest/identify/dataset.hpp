@@ -262,9 +262,9 @@ inline std::string cut_note(const Record& r, const char* channel, const char* un
     std::snprintf(buf, sizeof buf, "; noise floor %.3g %s read from the flat part %.4g-%.4g Hz (the 4th differences, "
                   "reading the cut part, give %.3g %s)", e.sd, unit, e.read_lo_hz, e.read_hi_hz, e.fourth_difference_sd, unit);
   else
-    std::snprintf(buf, sizeof buf, "; no flat part above the signal inside the pass band: the noise floor is unknown "
-                  "(%.3g %s, from the cut part, is a lower bound only), so the residual is not compared with it",
-                  e.sd, unit);
+    std::snprintf(buf, sizeof buf, "; no flat part above the signal inside the pass band: the noise floor is unknown, "
+                  "between %.3g %s (from the cut part) and about %.3g %s (the lowest level below the cut), so the residual "
+                  "is not compared with it", e.sd, unit, e.upper_sd, unit);
   return s + buf;
 }
 

@@ -114,8 +114,10 @@ inline std::string unknown_noise_floor(const DataSet& d, const std::vector<Segme
   if (z.empty() && excitation.empty()) return "";
   std::string who = z.empty() ? "" : "the z noise floor of " + z;
   if (!excitation.empty()) who += (who.empty() ? "" : " and ") + std::string("the excitation noise floor of ") + excitation;
-  return who + " is a lower bound only (the spectrum was cut by a filter and no flat part is left above the "
-               "signal): the residual is not compared with the noise floor, so it is not called unexplained";
+  const bool both = !z.empty() && !excitation.empty();
+  return who + (both ? " are lower bounds only" : " is a lower bound only") +
+         " (the spectrum was cut by a filter and no flat part is left above the signal): the residual is not "
+         "compared with the noise floor, so it is not called unexplained";
 }
 
 namespace detail {

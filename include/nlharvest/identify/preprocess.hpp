@@ -248,6 +248,7 @@ struct NoiseEstimate {
                                                          // lies below the level inside the band
   double read_lo_hz = 0, read_hi_hz = 0;                 // where the floor was read (0: from 4th differences)
   double fourth_difference_sd = 0;                       // noise_floor() of the channel, for comparison
+  double upper_sd = 0;       // when !known: the floor lies no higher (the lowest level in the pass band's top octave)
 };
 
 namespace detail {
@@ -336,8 +337,7 @@ inline double cut_ratio(const std::vector<SpectralBand>& b, std::size_t j, const
 /// displacement falls as f^-4 above its last mode and rises no faster than f^4 below its first, and
 /// a 4th-order Butterworth run forward and backward falls 4.8 decades per octave. A high-pass edge
 /// lies a few bins from 0 Hz, where the window's main lobe (4 bins) smears the fall: the lower
-/// threshold. The edge is where the spectrum first falls a decade below the median level of the
-/// pass side's half octave; the depth is how far the median past the edge lies below that level.
+/// threshold. The depth is how far the median level past the edge lies below the level at the edge.
 inline CutEdge cut_edge(const std::vector<SpectralBand>& b, const CutTest& t) {
   double best = 0;
   std::size_t at = 0;
@@ -345,43 +345,53 @@ inline CutEdge cut_edge(const std::vector<SpectralBand>& b, const CutTest& t) {
     if (const double r = cut_ratio(b, j, t); r > best) best = r, at = j;
   CutEdge c;
   if (!(best >= std::pow(10.0, t.upper ? 2.5 : 2.0))) return c;
+  // the corner: from the far end of the pass side's half octave toward the stop side, the first band
+  // from which the local slope (over 3 bands) is steeper than f^-8 (f^8 for a high-pass), as a
+  // 4th-order Butterworth forward and backward is at its corner; else the band itself
   const double f = b[at].f_hz, half = std::sqrt(2.0);
-  std::vector<double> pass, past;
-  for (const SpectralBand& x : b)
-    if (t.upper ? x.f_hz >= f / half && x.f_hz <= f : x.f_hz >= f && x.f_hz <= f * half) pass.push_back(x.level);
-  const double level = median_of(pass);
   std::size_t k = at;
-  if (t.upper)
-    while (k + 1 < b.size() && b[k].level >= 0.1 * level) ++k;
-  else
-    while (k > 0 && b[k].level >= 0.1 * level) --k;
-  c.hz = t.upper ? b[k].f_lo_hz : b[k].f_hi_hz;
+  if (t.upper) {
+    std::size_t i = 0;
+    while (i < at && b[i].f_hz < f / half) ++i;
+    for (; i + 1 < b.size() && b[i].f_hz < 2 * f; ++i)
+      if (i > 0 && log_slope(b, i - 1, i + 1) < -8) { k = i; break; }
+    while (k > 1 && log_slope(b, k - 2, k) < -8) --k;   // a steep fall that began below the half octave
+  } else {
+    std::size_t i = at;
+    while (i + 1 < b.size() && b[i + 1].f_hz <= f * half) ++i;
+    for (; i > 0 && b[i].f_hz > 0.5 * f; --i)
+      if (i + 1 < b.size() && log_slope(b, i - 1, i + 1) > 8) { k = i; break; }
+    while (k + 2 < b.size() && log_slope(b, k, k + 2) > 8) ++k;
+  }
+  c.hz = b[k].f_hz;
+  std::vector<double> past;
   for (std::size_t i = 0; i < b.size(); ++i)
-    if (t.upper ? i >= k : i <= k) past.push_back(b[i].level);
-  c.depth_decades = std::log10(level / std::max(median_of(past), 1e-300));
+    if (t.upper ? i > k : i < k) past.push_back(b[i].level);
+  c.depth_decades = std::log10(b[k].level / std::max(median_of(past), 1e-300));
   return c;
 }
 
 /// Reads the white floor from the flat part of the spectrum below top_hz: the half octave below it
-/// must be flat (every band within a factor 3 of its median, and no trend steeper than f^-1 or f^1)
-/// and a decade or more below the spectrum's highest band (a flat signal, such as band-limited noise
-/// driving the rig, is not taken for the sensor's floor); the part extends down while the bands stay
-/// within that factor, and the floor is the mean density over its bins. False when there is none.
+/// must be flat (every band within a factor 3 of its median, and no trend steeper than f^-1 or f^1);
+/// the part extends down while the bands stay within that factor, and must end above a signal: a
+/// band a decade or more above it between bin 8 (clear of the window's leakage around 0 Hz) and its
+/// lower end. A flat part reaching down to there is the signal itself (a force pulse, band-limited
+/// noise driving the rig), not the sensor's floor. The floor is the mean density over the part's
+/// bins. False when there is no such part.
 inline bool plateau_noise(const Spectrum& s, const std::vector<SpectralBand>& b, double top_hz, NoiseEstimate& e) {
   std::vector<double> levels;
   std::size_t lo = b.size(), hi = 0;
-  double peak = 0;
-  for (std::size_t j = 0; j < b.size(); ++j) {
-    peak = std::max(peak, b[j].level);
+  for (std::size_t j = 0; j < b.size(); ++j)
     if (b[j].f_hz >= top_hz / std::sqrt(2.0) && b[j].f_hz <= top_hz) levels.push_back(b[j].level), lo = std::min(lo, j), hi = j;
-  }
   if (levels.size() < 3) return false;
   const double level = median_of(levels);
   const auto flat = [&](double x) { return x >= level / 3 && x <= 3 * level; };
-  if (!(level > 0) || !(level <= 0.1 * peak) || !std::all_of(levels.begin(), levels.end(), flat) ||
-      std::abs(log_slope(b, lo, hi)) > 1)
-    return false;
+  if (!(level > 0) || !std::all_of(levels.begin(), levels.end(), flat) || std::abs(log_slope(b, lo, hi)) > 1) return false;
   while (lo > 0 && flat(b[lo - 1].level)) --lo;
+  double signal = 0;
+  for (std::size_t j = 0; j < lo; ++j)
+    if (b[j].begin >= 8) signal = std::max(signal, b[j].level);
+  if (!(signal >= 10 * level)) return false;
   double sum = 0;
   for (std::size_t k = b[lo].begin; k < b[hi].end; ++k) sum += s.density[k];
   e.sd = std::sqrt(sum / double(b[hi].end - b[lo].begin));
@@ -390,11 +400,11 @@ inline bool plateau_noise(const Spectrum& s, const std::vector<SpectralBand>& b,
   return true;
 }
 
-/// The lowest band level below f_hz: where the floor of a pass band lies at most.
+/// The lowest band level over the octave below f_hz: the white floor of a pass band lies no higher.
 inline double lowest_level_below(const std::vector<SpectralBand>& b, double f_hz) {
   double lowest = HUGE_VAL;
   for (const SpectralBand& x : b)
-    if (x.f_hz <= f_hz) lowest = std::min(lowest, x.level);
+    if (x.f_hz <= f_hz && x.f_hz >= 0.5 * f_hz) lowest = std::min(lowest, x.level);
   return lowest;
 }
 }  // namespace detail
@@ -421,11 +431,15 @@ inline NoiseEstimate estimate_noise(const std::vector<double>& x, double fs, con
     e.cut.high_hz = high.hz, e.high_depth_decades = high.depth_decades;
   }
   const double top = (e.stated ? 0.7 : 0.6) * e.cut.high_hz;
-  if (e.cut.low_passed() && !detail::plateau_noise(s, bands, top, e)) e.known = false;
+  if (e.cut.low_passed() && !detail::plateau_noise(s, bands, top, e)) {
+    e.known = false;
+    const double lowest = detail::lowest_level_below(bands, top);
+    e.upper_sd = std::isfinite(lowest) ? std::sqrt(lowest) : e.sd;
+  }
   if (!e.stated) {
     detail::CutTest lower;
     lower.upper = false;
-    lower.white_level = e.known ? e.sd * e.sd : detail::lowest_level_below(bands, top);
+    lower.white_level = e.known ? e.sd * e.sd : e.upper_sd * e.upper_sd;
     const detail::CutEdge low = detail::cut_edge(bands, lower);
     e.cut.low_hz = low.hz, e.low_depth_decades = low.depth_decades;
   }
@@ -465,6 +479,8 @@ inline Cutoffs record_cutoffs(const Record& r, double fs, const PreprocessOption
   const double T = r.t.back() - r.t.front();
   c.z_noise = estimate_noise(r.z, fs, stated_filter(r));
   c.excitation_noise = estimate_noise(r.excitation, fs, stated_filter(r));
+  // an unknown floor's lower bound puts a band edge inside the filter's fall: the cutoffs then pass
+  // all the record holds, and never filter out input
   c.z_band = response_band(r.z, fs, c.z_noise.sd);
   c.excitation_band = response_band(r.excitation, fs, c.excitation_noise.sd);
   const double lo = std::min(fs / 5, std::max(20.0 / T, fs / 1000)), hi = fs / 5;
