@@ -48,6 +48,38 @@ TEST_CASE("record reader errors name file, line and column") {
   CHECK(error_of("t,z,force\n\n0,1,2\n\n1,1,2\n2,3,3\n") == "no error");  // blank lines are fine
 }
 
+TEST_CASE("a stated filter is read from the metadata; a bad one is an error naming file and line") {
+  const std::string rows = "t,z,force\n0,0,0\n0.0001,0,0\n0.0002,0,0\n";   // 10 kHz
+  const auto read = [&](const std::string& filter) {
+    std::istringstream in("# mass_kg: 1\n# filter: " + filter + "\n" + rows);
+    return record_from_table(parse_table(in, "rec.csv"));
+  };
+  const Record band = read("bandpass 5-2000 Hz");
+  CHECK(band.filter_stated);
+  CHECK(band.filter.low_hz == 5);
+  CHECK(band.filter.high_hz == 2000);
+  CHECK(band.filter.kind() == "band-passed");
+  CHECK(band.filter.text() == "bandpass 5-2000 Hz");
+  CHECK(read("bandpass 5 - 2000").filter.high_hz == 2000);
+  CHECK(read("lowpass 2000 Hz").filter.low_hz == 0);
+  CHECK(read("lowpass 2000 Hz").filter.kind() == "low-passed");
+  CHECK(read("highpass 5 Hz").filter.kind() == "high-passed");
+  CHECK_FALSE(read("none").filter.any());
+  CHECK(read("none").filter_stated);
+  std::istringstream plain("t,z,force\n0,0,0\n0.0001,0,0\n0.0002,0,0\n");
+  CHECK_FALSE(record_from_table(parse_table(plain, "rec.csv")).filter_stated);
+  const auto error = [&](const std::string& filter) { return error_of("# mass_kg: 1\n# filter: " + filter + "\n" + rows); };
+  CHECK_THAT(error("bandpass 2000-5 Hz"), Catch::Contains("rec.csv:2: metadata filter 'bandpass 2000-5 Hz'"));
+  CHECK_THAT(error("bandpass 2000-5 Hz"), Catch::Contains("the upper edge must lie above the lower one"));
+  CHECK_THAT(error("lowpass 6000 Hz"), Catch::Contains("edge 6000 Hz is not inside (0, 5000) Hz"));
+  CHECK_THAT(error("lowpass -3 Hz"), Catch::Contains("edge -3 Hz is not inside"));
+  CHECK_THAT(error("highpass 0 Hz"), Catch::Contains("edge 0 Hz is not inside"));
+  CHECK_THAT(error("notch 50 Hz"), Catch::Contains("unknown filter kind 'notch'"));
+  CHECK_THAT(error("bandpass 5 Hz"), Catch::Contains("a band-pass needs two edges"));
+  CHECK_THAT(error("lowpass"), Catch::Contains("no frequency"));
+  CHECK_THAT(error("lowpass 2000 kHz"), Catch::Contains("unexpected 'kHz'"));
+}
+
 TEST_CASE("a_base is preferred over y; y alone is differentiated twice") {
   std::ostringstream csv;
   csv << "t,z,y\n";

@@ -248,7 +248,7 @@ inline std::string cut_note(const Record& r, const char* channel, const char* un
   char buf[480];
   std::string s = "record " + r.name + ": ";
   if (e.stated) {
-    s += "filter stated in the metadata (" + r.metadata.at("filter") + "), so the " + channel + " noise floor is read inside its pass band";
+    s += "filter stated in the metadata (" + e.cut.text() + "), so the " + channel + " noise floor is read inside its pass band";
   } else {
     s += std::string(channel) + " spectrum falls by ";
     if (e.cut.low_passed()) std::snprintf(buf, sizeof buf, "%.1f decades above %.4g Hz", e.high_depth_decades, e.cut.high_hz), s += buf;

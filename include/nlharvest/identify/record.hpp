@@ -12,6 +12,7 @@
 #pragma once
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <limits>
@@ -36,6 +37,14 @@ struct FilterBand {
   bool high_passed() const { return low_hz > 0; }
   /// "low-passed", "high-passed" or "band-passed"
   std::string kind() const { return low_passed() && high_passed() ? "band-passed" : low_passed() ? "low-passed" : "high-passed"; }
+  /// As the 'filter' metadata states it: "bandpass 5-2000 Hz", "lowpass 2000 Hz", "highpass 5 Hz", "none".
+  std::string text() const {
+    char buf[80];
+    if (low_passed() && high_passed()) std::snprintf(buf, sizeof buf, "bandpass %g-%g Hz", low_hz, high_hz);
+    else if (any()) std::snprintf(buf, sizeof buf, "%s %g Hz", low_passed() ? "lowpass" : "highpass", low_passed() ? high_hz : low_hz);
+    else std::snprintf(buf, sizeof buf, "none");
+    return buf;
+  }
 };
 
 struct Record {
@@ -72,6 +81,12 @@ inline bool read_hz(const std::string& text, std::size_t& pos, double& hz) {
   return true;
 }
 
+inline std::string hz_text(double hz) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", hz);
+  return buf;
+}
+
 /// The 'filter' metadata: "none", "lowpass F [Hz]", "highpass F [Hz]" or "bandpass F1-F2 [Hz]",
 /// every edge inside (0, fs/2).
 inline FilterBand parse_filter(const std::string& value, double fs, const std::string& file, std::size_t line) {
@@ -96,9 +111,9 @@ inline FilterBand parse_filter(const std::string& value, double fs, const std::s
   if (pos != value.size()) throw fail("unexpected '" + value.substr(pos) + "'");
   f.low_hz = kind == "lowpass" ? 0.0 : first;
   f.high_hz = kind == "lowpass" ? first : kind == "bandpass" ? second : 0.0;
-  for (double edge : {first, second})
-    if (edge != 0 && !(edge > 0 && edge < 0.5 * fs))
-      throw fail("edge " + std::to_string(edge) + " Hz is not inside (0, " + std::to_string(0.5 * fs) + ") Hz");
+  for (double edge : kind == "bandpass" ? std::vector<double>{first, second} : std::vector<double>{first})
+    if (!(edge > 0 && edge < 0.5 * fs))
+      throw fail("edge " + hz_text(edge) + " Hz is not inside (0, " + hz_text(0.5 * fs) + ") Hz, the sampled band");
   if (kind == "bandpass" && !(second > first)) throw fail("the upper edge must lie above the lower one");
   return f;
 }
