@@ -85,18 +85,29 @@ TEST_CASE("a low-passed free decay at 10 kHz: floor read where it is still flat,
   REQUIRE(q.known);
   CHECK(q.sd == Approx(1e-9).epsilon(0.3));
   CHECK(q.fourth_difference_sd < 0.1 * 1e-9);
-  // 500 Hz cut: the mode's response (120 Hz) stands above the floor up to the cut
-  const DataSet d = make_dataset({test::filtered(test::impact_record("decay"), 0, 500)});
+  // 500 Hz cut: the floor is still visible between the mode (120 Hz) and the cut
+  const Record mid = test::filtered(test::impact_record("mid"), 0, 500);
+  const NoiseEstimate m = estimate_noise(mid.z, mid.sample_rate_hz);
+  INFO("500 Hz: floor " << m.sd << " m read " << m.read_lo_hz << "-" << m.read_hi_hz << " Hz, 4th differences "
+                        << m.fourth_difference_sd << " m, cut " << m.cut.high_hz << " Hz");
+  CHECK(m.cut.high_hz > 500 / 1.5);
+  CHECK(m.cut.high_hz < 500 * 1.5);
+  REQUIRE(m.known);
+  CHECK(m.sd == Approx(true_noise_z).epsilon(0.3));
+  CHECK(m.fourth_difference_sd < 1e-3 * true_noise_z);
+  // 200 Hz cut: the mode's response stands above the floor up to the cut
+  const DataSet d = make_dataset({test::filtered(test::impact_record("decay"), 0, 200)});
   const PreparedRecord& p = d.prepared[0];
   INFO(all_notes(d));
-  CHECK(p.z_noise.cut.high_hz > 500 / 1.5);
-  CHECK(p.z_noise.cut.high_hz < 500 * 1.5);
-  CHECK(p.z_noise.cut.low_passed());
+  CHECK(p.z_noise.cut.high_hz > 200 / 1.5);
+  CHECK(p.z_noise.cut.high_hz < 200 * 1.5);
   CHECK_FALSE(p.z_noise.cut.high_passed());
   CHECK_FALSE(p.z_noise.known);
-  CHECK(p.noise_z < 1e-3 * true_noise_z);   // the lower bound: far below the sensor
-  CHECK(p.z_noise.upper_sd == Approx(true_noise_z).epsilon(0.5));   // the lowest level below the cut
-  CHECK(has_note(d, "record decay: z spectrum falls by", "Hz: the record was low-passed; no flat part above the signal"));
+  CHECK(p.noise_z < 1e-3 * true_noise_z);            // the lower bound: far below the sensor
+  CHECK(p.z_noise.upper_sd > 0.5 * true_noise_z);    // the upper bound: the lowest level below the cut
+  // the cut reaches the rounding of the numbers here, as a noise-free record's band edge would: the note says so
+  CHECK(has_note(d, "record decay: z spectrum falls by", "Hz: the record was low-passed (or carries no sensor noise"));
+  CHECK(has_note(d, "record decay: z spectrum", "no flat part above the signal inside the pass band: the noise floor is unknown"));
   CHECK_THAT(unknown_noise_floor(d, d.train), Catch::Contains("the z noise floor of decay"));
 }
 

@@ -255,6 +255,7 @@ inline std::string cut_note(const Record& r, const char* channel, const char* un
     if (e.cut.low_passed() && e.cut.high_passed()) s += " and by ";
     if (e.cut.high_passed()) std::snprintf(buf, sizeof buf, "%.1f decades below %.4g Hz", e.low_depth_decades, e.cut.low_hz), s += buf;
     s += ": the record was " + e.cut.kind();
+    if (e.rounding_floor) s += " (or carries no sensor noise: above the edge lies the rounding of its numbers)";
   }
   if (!e.cut.low_passed())
     std::snprintf(buf, sizeof buf, "; the top of the spectrum is intact: noise floor %.3g %s from the 4th differences", e.sd, unit);

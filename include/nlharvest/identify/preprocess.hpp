@@ -2,7 +2,9 @@
 // (4th-order Butterworth run forward and backward, so no phase lag between
 // channels), velocity and acceleration by central differences of the filtered
 // displacement, the same filter on the excitation (so its phase matches), and
-// an estimate of the displacement sensor's noise floor.
+// an estimate of the displacement sensor's noise floor - read inside the pass
+// band when the record went through a filter before it reached us (stated in
+// its metadata or seen in its spectrum), or called unknown.
 //
 // Nothing here assumes a tone or a number of cycles: records may be stepped
 // sines, multisines, noise, chirps, free decays or closed-loop trajectories. The
@@ -249,6 +251,8 @@ struct NoiseEstimate {
   double read_lo_hz = 0, read_hi_hz = 0;                 // where the floor was read (0: from 4th differences)
   double fourth_difference_sd = 0;                       // noise_floor() of the channel, for comparison
   double upper_sd = 0;       // when !known: the floor lies no higher (the lowest level in the pass band's top octave)
+  bool rounding_floor = false;   // detected low-pass whose stop band lies at the rounding of the numbers:
+                                 // a noise-free record's band edge looks the same
 };
 
 namespace detail {
@@ -297,10 +301,10 @@ struct CutEdge {
 
 /// How a cut is told from a band-limited signal above a white floor, which also falls by decades
 /// at its band's edge. A low-pass leaves no white floor above its edge: the spectrum's top octave
-/// (or what lies above the stop side, when higher) keeps falling, steeper than f^-3, or lies at the rounding of the numbers
-/// (`rounding_floor`: the 4th differences read below 1e-7 of the signal's range, finer than any
-/// sensor). A high-pass removes the sensor's noise too: the spectrum below its edge lies 2 decades
-/// below the white level inside the band (`white_level`).
+/// (or what lies above the stop side, when higher) keeps falling, steeper than f^-3, or lies at the
+/// rounding of the numbers (`rounding_floor`: the 4th differences read below 1e-7 of the signal's
+/// range, finer than any sensor). A high-pass removes the sensor's noise too: the spectrum below
+/// its edge lies 2 decades below the white level inside the band (`white_level`).
 struct CutTest {
   bool upper = true;
   bool rounding_floor = false;
@@ -412,8 +416,8 @@ inline double lowest_level_below(const std::vector<SpectralBand>& b, double f_hz
 /// Noise floor of x (sampled at fs) and the filter it went through: the `stated` pass band when given
 /// (a record's metadata; an empty band: stated unfiltered), else the cut its spectrum shows. Uncut, or
 /// cut only below the band, the floor is noise_floor(x); cut above the band, it is read from the flat
-/// part of the spectrum inside the pass band (below 0.7 of a stated edge, where a filter is still
-/// flat; below 0.6 of a detected one, which lies where the spectrum has already fallen a decade), and
+/// part of the spectrum inside the pass band (below 0.7 of the upper edge, stated or detected at the
+/// corner, where a 4th-order Butterworth run forward and backward is still within 11% of flat), and
 /// is unknown when there is none: the signal reaches the cut.
 inline NoiseEstimate estimate_noise(const std::vector<double>& x, double fs, const FilterBand* stated = nullptr) {
   NoiseEstimate e;
@@ -429,8 +433,9 @@ inline NoiseEstimate estimate_noise(const std::vector<double>& x, double fs, con
     upper.rounding_floor = e.fourth_difference_sd <= 1e-7 * (*hi - *lo);
     const detail::CutEdge high = detail::cut_edge(bands, upper);
     e.cut.high_hz = high.hz, e.high_depth_decades = high.depth_decades;
+    e.rounding_floor = upper.rounding_floor && high.hz > 0;
   }
-  const double top = (e.stated ? 0.7 : 0.6) * e.cut.high_hz;
+  const double top = 0.7 * e.cut.high_hz;
   if (e.cut.low_passed() && !detail::plateau_noise(s, bands, top, e)) {
     e.known = false;
     const double lowest = detail::lowest_level_below(bands, top);
