@@ -16,6 +16,7 @@
 #include "../forces.hpp"
 #include "asymmetric_damping.hpp"
 #include "asymmetric_stiffness.hpp"
+#include "bouc_wen_hysteresis.hpp"
 #include "coulomb_friction.hpp"
 #include "cubic_spring.hpp"
 #include "cubic_viscous.hpp"
@@ -40,7 +41,7 @@ struct LawList {
 /// Every law of the library.
 using AllLaws = LawList<LinearViscous, CoulombFriction, LinearSpring, CubicSpring, CubicViscous, QuadraticViscous,
                         StribeckFriction, ForceOffset, EndStops, AsymmetricDamping, AsymmetricStiffness,
-                        DahlFriction, LuGreFriction, MaxwellSlipFriction<>>;
+                        DahlFriction, LuGreFriction, MaxwellSlipFriction<>, BoucWenHysteresis>;
 
 /// Stands for a law type in for_each_law_type (a law need not be cheap to construct).
 template <class L> struct LawTag { using type = L; };
