@@ -122,7 +122,7 @@ TEST_CASE("a switched-off law contributes nothing, a switched-on one is the law 
   CHECK(model.law_force(std::size_t(i), 0.0, 0.1) == 0.0);
   model.set_active(std::size_t(i), true);
   CHECK(model.law_force(std::size_t(i), 0.0, 0.1) == Approx(StribeckFriction{2.0, 0.0, 0.01}.slip_force(0, 0.1, 1)));
-  CHECK(DefaultModel<>::law_names().size() == 14);
+  CHECK(DefaultModel<>::law_names().size() == 15);
 }
 
 TEST_CASE("nlh-identify writes a complete report, and --validate re-uses it; bad input leaves nothing") {

@@ -116,7 +116,7 @@ void apply_sweep_laws(Osc& osc, const ModelFlags& f) {
     const LawSetting s = parse_law_setting("--law", text);
     for (const std::string& name : with_memory)
       if (s.law == name)
-        throw InputError("--law " + text + ": " + name + " has internal states (friction with memory), which the "
+        throw InputError("--law " + text + ": " + name + " has internal states (friction with memory, hysteresis), which the "
                          "sweep's harmonic-balance methods cannot carry; nlh-virtual-rig simulates it");
   }
   apply_law_settings("--law", f.laws, f.shorthand, [](auto& law) { set_switch(law, true); }, osc.damping,
