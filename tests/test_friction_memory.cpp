@@ -1,4 +1,4 @@
-// Friction with memory (Dahl, LuGre, Maxwell-slip): force laws with internal
+// Friction with memory (Dahl, LuGre, Maxwell-slip) and Bouc-Wen hysteresis: force laws with internal
 // states, checked against known answers through time integration, steady state,
 // the energy balance and identification.
 #include <catch2/catch.hpp>
@@ -8,9 +8,12 @@
 #include "support/identify_fixture.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <map>
+#include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 using namespace nlh;
@@ -20,6 +23,7 @@ namespace {
 static_assert(check_force_law<DahlFriction>());
 static_assert(check_force_law<LuGreFriction>());
 static_assert(check_force_law<MaxwellSlipFriction<>>());
+static_assert(check_force_law<BoucWenHysteresis>());
 static_assert(check_force_law<Switchable<DahlFriction>>());
 static_assert(check_force_law<Switchable<MaxwellSlipFriction<3>>>());
 static_assert(total_state_count_v<Forces<LinearViscous, DahlFriction, Forces<MaxwellSlipFriction<4>, LuGreFriction>>> ==
@@ -86,6 +90,82 @@ TEST_CASE("laws with memory: analytic Jacobians equal finite differences") {
     check_derivatives(lugre, 0.0, v, {1.1e-4 * sg});
     check_derivatives(maxwell, 0.0, v, {0.2e-3 * sg, -0.7e-3 * sg, 0.9e-3 * sg, 1.5e-3 * sg});
   }
+}
+
+TEST_CASE("Bouc-Wen: analytic Jacobians equal finite differences, for n = 1, 1.5 and 3, either unloading shape") {
+  for (double n_excess : {0.0, 0.5, 2.0})
+    for (double u : {0.3, 1.0, 2.5}) {
+      INFO("n = " << 1 + n_excess << ", u = " << u);
+      const BoucWenHysteresis bw{2.0, 1e-3, n_excess, u};
+      for (double v : {0.013, -0.021})
+        for (double r : {0.4e-3, -0.7e-3, 0.99e-3}) check_derivatives(bw, 0.1, v, {r});
+    }
+}
+
+TEST_CASE("Bouc-Wen with n = 1, u = 1 is Dahl friction, along a motion to round-off") {
+  const double fc = 0.8, z_ps = 1.5e-3;
+  const DahlFriction dahl{fc, z_ps};
+  const BoucWenHysteresis bw{fc, z_ps, 0.0, 1.0};
+  const StateStepper<DahlFriction> dahl_steps(dahl);
+  const StateStepper<BoucWenHysteresis> bw_steps(bw);
+  // two tones, so that the reversals stop at different points of the loop
+  auto motion = [](double t) {
+    return std::pair<double, double>{4e-3 * std::sin(3 * t) + 1e-3 * std::sin(11 * t),
+                                     12e-3 * std::cos(3 * t) + 11e-3 * std::cos(11 * t)};
+  };
+  std::array<double, 1> sd{0.0}, sb{0.0}, Sd{1.0}, Sb{1.0};
+  double worst = 0.0;
+  for (int k = 0; k < 4000; ++k) {
+    dahl_steps.step(motion, k * 1e-3, 1e-3, sd, Sd);
+    bw_steps.step(motion, k * 1e-3, 1e-3, sb, Sb);
+    const auto [z, v] = motion((k + 1) * 1e-3);
+    worst = std::max(worst, std::abs(bw.force(z, v, sb.data()) - dahl.force(z, v, sd.data())));
+    double dd[1], db[1];
+    dahl.state_derivative(z, v, sb.data(), dd);
+    bw.state_derivative(z, v, sb.data(), db);
+    CHECK(db[0] == Approx(dd[0]).margin(1e-15));
+  }
+  CHECK(worst <= 1e-12 * fc);
+  CHECK(bw.stored_energy(sb.data()) == Approx(dahl.stored_energy(sd.data())).epsilon(1e-10));
+  CHECK(exact_force(bw, 0.0, -0.1) == exact_force(dahl, 0.0, -0.1));
+}
+
+TEST_CASE("Bouc-Wen with n = 2 follows its closed-form branches: tanh on loading, saturating at z_y; tan on unloading") {
+  // n = 2 from r = 0: loading dr/dz = 1 - rho^2 gives rho = tanh(z / z_y); unloading from rho_1 at z_1,
+  // dr/dz = 1 + u rho^2, gives atan(sqrt(u) rho) = atan(sqrt(u) rho_1) + sqrt(u) (z - z_1) / z_y
+  const double fy = 1.2, z_y = 2e-3, u = 0.4, w = 2.0, Z = 5 * z_y;
+  const BoucWenHysteresis bw{fy, z_y, 1.0, u};
+  const StateStepper<BoucWenHysteresis> steps(bw);
+  auto motion = [&](double t) { return std::pair<double, double>{Z * std::sin(w * t), Z * w * std::cos(w * t)}; };
+  std::array<double, 1> s{0.0}, S{1.0};
+  const int n = 20000;
+  const double h = (pi / w) / n;  // loading to z = Z at t = pi / (2 w), then unloading to z = 0
+  double worst_loading = 0.0, worst_unloading = 0.0;
+  for (int k = 0; k < n; ++k) {
+    steps.step(motion, k * h, h, s, S);
+    const double z = motion((k + 1) * h).first, rho = s[0] / z_y;
+    const double q = std::sqrt(u), theta1 = std::atan(q * std::tanh(Z / z_y));
+    const double z_cross = Z - z_y * theta1 / q;  // where unloading brings r back to 0
+    if (k < n / 2)
+      worst_loading = std::max(worst_loading, std::abs(rho - std::tanh(z / z_y)));
+    else if (z > z_cross)
+      worst_unloading = std::max(worst_unloading, std::abs(rho - std::tan(theta1 + q * (z - Z) / z_y) / q));
+    else  // loading the other way from r = 0
+      worst_loading = std::max(worst_loading, std::abs(rho + std::tanh((z_cross - z) / z_y)));
+    CHECK(std::abs(s[0]) <= z_y * (1 + 1e-12));
+  }
+  WARN("Bouc-Wen n = 2, u = 0.4 against its closed forms: worst |rho - tanh| " << worst_loading
+       << " on loading, |rho - atan branch| " << worst_unloading << " on unloading");
+  CHECK(worst_loading < 5e-8);  // SDIRK, order 2, on 10000 steps per branch
+  CHECK(worst_unloading < 5e-8);
+  // saturated on loading: the sliding state is the fixed point r = z_y, where the force is fy
+  double r[1], dr[1];
+  bw.sliding_state(0.0, 0.3, r);
+  bw.state_derivative(0.0, 0.3, r, dr);
+  CHECK(r[0] == z_y);
+  CHECK(dr[0] == Approx(0.0).margin(1e-15));
+  CHECK(exact_force(bw, 0.0, 0.3) == Approx(fy).epsilon(1e-14));
+  CHECK(exact_force(bw, 0.0, -0.3) == Approx(-fy).epsilon(1e-14));
 }
 
 TEST_CASE("steady sliding: Dahl is Coulomb, LuGre the Stribeck curve, Maxwell-slip the total slide force") {
@@ -374,6 +454,71 @@ TEST_CASE("identify: output error fits a declared Dahl friction to within 3 stan
 }
 
 namespace {
+// A rig with Bouc-Wen hysteresis: a smooth yield (n = 2) and an unloading softer than Dahl's (u < 1).
+const std::map<std::string, double> bouc_wen_truth{{"bouc_wen_hysteresis.fy", 1.0},
+                                                   {"bouc_wen_hysteresis.z_y", 2e-3},
+                                                   {"bouc_wen_hysteresis.n_excess", 1.0},
+                                                   {"bouc_wen_hysteresis.u", 0.4}};
+
+// The declared Bouc-Wen model fitted by output error to records of that rig; the estimates of
+// every parameter, with the rig's linear ones, against the truth.
+struct BoucWenFit {
+  std::map<std::string, ParameterEstimate> estimates;
+  std::map<std::string, double> truth;
+};
+BoucWenFit fit_bouc_wen_rig(const Noise& noise, unsigned seed) {
+  const auto& t = bouc_wen_truth;
+  const BoucWenHysteresis bw{t.at("bouc_wen_hysteresis.fy"), t.at("bouc_wen_hysteresis.z_y"),
+                             t.at("bouc_wen_hysteresis.n_excess"), t.at("bouc_wen_hysteresis.u")};
+  const auto records = virtual_stepped_sine(m_true, M_true, Forces(LinearViscous{c1_true}, bw), LinearSpring{k_true},
+                                            stepped_sine_plan({4, 5, 6}, {0.002, 0.004}, 10, 300, 2), noise, seed);
+  IdentifyOptions o;
+  o.start_laws = {"linear_damping", "bouc_wen_hysteresis", "linear_stiffness"};
+  o.max_effects = 0;  // the fit of the declared model only
+  const auto id = identify<DefaultModel<>>(make_dataset(records), o);
+  BoucWenFit out{id.before.parameters, bouc_wen_truth};
+  out.truth.insert({{"M", M_true}, {"linear_damping.c1", c1_true}, {"linear_stiffness.k", k_true}});
+  std::ostringstream fitted;
+  for (const auto& [name, value] : out.truth) {
+    const auto& p = out.estimates.at(name);
+    fitted << "\n  " << name << " = " << p.value << " +- " << p.standard_error << " (true " << value << ")";
+  }
+  WARN("declared Bouc-Wen, sensor noise z " << noise.z_m << " m: held-out NRMSE " << id.before.errors.holdout << "%, "
+                                            << id.seconds << " s" << fitted.str());
+  return out;
+}
+}  // namespace
+
+TEST_CASE("identify: output error fits a declared Bouc-Wen hysteresis by name: every parameter within 3 se") {
+  // Records without sensor noise: what is left is the integrators' error, so the standard errors are
+  // small and the check is sharp - a truth 1% off is refuted.
+  const BoucWenFit f = fit_bouc_wen_rig(Noise{0.0, 0.0, 0.0}, 24);
+  for (const auto& [name, value] : f.truth) {
+    const auto& p = f.estimates.at(name);
+    INFO(name << " = " << p.value << " +- " << p.standard_error << " (true " << value << ")");
+    CHECK(std::abs(p.value - value) <= 3.0 * p.standard_error);
+    CHECK(std::abs(p.value - 1.01 * value) > 3.0 * p.standard_error);
+  }
+}
+
+// Under the rig's sensor noise the shape parameters come out biased beyond their standard errors,
+// which count the noise's scatter, not the bias it brings to this non-smooth loop (zero without
+// noise, growing with it, still there with the accelerometer's noise off). Over seeds 24-26:
+// n_excess +1.7 to +4.5 %, u -3.4 to +10 %, z_y -0.3 to +0.9 %, 2 to 5 se. So 5 % is allowed on top
+// of 3 se for the shape parameters; the amplitude fy and the linear parameters get none.
+TEST_CASE("identify: a declared Bouc-Wen hysteresis under sensor noise: within 3 se, the shapes within 3 se + 5%") {
+  const BoucWenFit f = fit_bouc_wen_rig(Noise{}, 24);
+  for (const auto& [name, value] : f.truth) {
+    const auto& p = f.estimates.at(name);
+    const bool shape = name == "bouc_wen_hysteresis.z_y" || name == "bouc_wen_hysteresis.n_excess" ||
+                       name == "bouc_wen_hysteresis.u";
+    INFO(name << " = " << p.value << " +- " << p.standard_error << " (true " << value << ")");
+    CHECK(std::abs(p.value - value) <= 3.0 * p.standard_error + (shape ? 0.05 * std::abs(value) : 0.0));
+    CHECK(p.standard_error <= 0.03 * std::abs(value));  // identified, not merely not refuted
+  }
+}
+
+namespace {
 // Records of a rig whose friction is LuGre: pre-sliding, the Stribeck drop (breakaway 1.5 x sliding)
 // and bristle damping.
 constexpr double lugre_fc = 1.0, lugre_fs_excess = 0.5, lugre_vs = 0.05, lugre_z_ps = 1e-3, lugre_sigma1 = 5.0;
@@ -484,8 +629,9 @@ TEST_CASE("the laws with memory are tried when the model without them leaves the
   const std::string clean = memory_note(records(Forces(LinearViscous{c1_true}, CoulombFriction{fc_true})));
   const std::string dahl = memory_note(records(Forces(LinearViscous{c1_true}, DahlFriction{fc_true, 1e-3})));
   WARN("Coulomb rig: " << clean << "\nDahl rig: " << dahl);
-  CHECK(clean.rfind("not tried: dahl_friction, lugre_friction, maxwell_slip_friction", 0) == 0);
-  CHECK(dahl.rfind("tried after the laws without states: dahl_friction, lugre_friction, maxwell_slip_friction", 0) == 0);
+  CHECK(clean.rfind("not tried: dahl_friction, lugre_friction, maxwell_slip_friction, bouc_wen_hysteresis (", 0) == 0);
+  CHECK(dahl.rfind("tried after the laws without states: dahl_friction, lugre_friction, maxwell_slip_friction, "
+                   "bouc_wen_hysteresis (", 0) == 0);
 }
 
 namespace {
