@@ -286,7 +286,7 @@ TEST_CASE("an identified model's simulation integrates z, v and the live law sta
   };
   int lean = 0, with_integrals = 0;
   const std::vector<double> a = run(model, false, lean), b = run(model, true, with_integrals);
-  CHECK(TimeIntegrator<Osc>::size == 14);
+  CHECK(TimeIntegrator<Osc>::size == 15);
   CHECK(lean == 2);
   CHECK(with_integrals == 8);
   double worst = 0.0;

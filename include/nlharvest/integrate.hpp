@@ -11,7 +11,7 @@
 // integrals unless IntegrationOptions::integrals is off (simulate() turns it off), and the
 // states of the laws that can change them - a switched-off law's states are held (its
 // optional states_frozen()). An identified model carries every candidate law with memory,
-// mostly switched off: its 14 components shrink to z, v and the live states.
+// mostly switched off: its 15 components shrink to z, v and the live states.
 //
 // Set-valued laws (Coulomb, Stribeck) are integrated either regularised
 // (sgn -> tanh(v/eps), the paper's ode45 approach) or exactly: slip phases with
