@@ -55,7 +55,8 @@ struct BoucWenHysteresis {
     const double sv = v > 0 ? 1.0 : v < 0 ? -1.0 : 0.0, sr = rho > 0 ? 1.0 : rho < 0 ? -1.0 : 0.0;
     d_dz[0] = 0.0;
     d_dv[0] = 1.0 - 0.5 * (1.0 + u) * sv * p * rho - 0.5 * (1.0 - u) * p * std::abs(rho);
-    // d(|rho|^(n-1) rho)/d rho = n |rho|^(n-1), d|rho|^n/d rho = n |rho|^(n-1) sgn(rho); p = 1 at rho = 0 when n = 1
+    // d(|rho|^(n-1) rho)/d rho = n |rho|^(n-1), d|rho|^n/d rho = n |rho|^(n-1) sgn(rho); at rho = 0 with n = 1
+    // (p = 1) the second kinks, and sgn(0) = 0 takes the mean of its one-sided slopes
     d_ds[0] = -n() * p * (0.5 * (1.0 + u) * std::abs(v) + 0.5 * (1.0 - u) * v * sr) / z_y;
   }
   double force(double, double, const double* s) const { return stiffness() * s[0]; }
