@@ -102,6 +102,18 @@ TEST_CASE("Bouc-Wen: analytic Jacobians equal finite differences, for n = 1, 1.5
     }
 }
 
+TEST_CASE("Bouc-Wen: a model refuses n <= 1, u <= 0 and z_y <= 0, naming the parameter") {
+  auto build = [](const BoucWenHysteresis& bw) {
+    return Oscillator(m1, Forces(LinearViscous{0.1}, bw), LinearSpring{k1}, HarmonicBase{0.01, wn, 0.0});
+  };
+  CHECK_NOTHROW(build(BoucWenHysteresis{1.0, 1e-3, 1e-9, 1e-9}));
+  CHECK_THROWS_WITH(build(BoucWenHysteresis{1.0, 1e-3, 0.0, 1.0}), Catch::Contains("'bouc_wen_hysteresis.n_excess' must be > 0"));
+  CHECK_THROWS_AS(build(BoucWenHysteresis{1.0, 1e-3, -0.5, 1.0}), InvalidParameter);
+  CHECK_THROWS_WITH(build(BoucWenHysteresis{1.0, 1e-3, 1.0, 0.0}), Catch::Contains("'bouc_wen_hysteresis.u'"));
+  CHECK_THROWS_WITH(build(BoucWenHysteresis{1.0, 0.0, 1.0, 1.0}), Catch::Contains("'bouc_wen_hysteresis.z_y'"));
+  CHECK_THROWS_WITH(build(BoucWenHysteresis{-1.0, 1e-3, 1.0, 1.0}), Catch::Contains("'bouc_wen_hysteresis.fy' must be >= 0"));
+}
+
 TEST_CASE("Bouc-Wen with n = 1, u = 1 is Dahl friction, along a motion to round-off") {
   const double fc = 0.8, z_ps = 1.5e-3;
   const DahlFriction dahl{fc, z_ps};
