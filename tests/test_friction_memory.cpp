@@ -513,7 +513,7 @@ TEST_CASE("identify: output error fits a declared Bouc-Wen hysteresis by name: e
   }
 }
 
-// Under the rig's sensor noise the shape parameters come out biased beyond their standard errors,
+// Under this rig's sensor noise the shape parameters come out biased beyond their standard errors,
 // which count the noise's scatter, not the bias it brings to this non-smooth loop (zero without
 // noise, growing with it, still there with the accelerometer's noise off). Over seeds 24-26:
 // n_excess +1.7 to +4.5 %, u -3.4 to +10 %, z_y -0.3 to +0.9 %, 2 to 5 se. So 5 % is allowed on top
