@@ -11,7 +11,7 @@
 // by positivity and starts it at data scales (fractions of the travel), so every
 // positive value must be a valid law, and n >= 1 keeps the state equation
 // Lipschitz at r = 0. u > 0 keeps the dissipation f z' - d/dt(fy r^2 / (2 z_y))
-// = (fy / z_y) z_y |rho|^(n+1) |z'| (b + g sgn(z' r)) nonnegative.
+// = fy |rho|^(n+1) |z'| (b + g sgn(z' r)) nonnegative.
 // Dahl friction is the limit n_excess -> 0, u = 1 (fc = fy, z_ps = z_y): at
 // n_excess = 0 every member computes Dahl's expressions (law name:
 // bouc_wen_hysteresis).
@@ -65,8 +65,8 @@ struct BoucWenHysteresis {
   void dforce_ds(double, double, const double*, double* df) const { df[0] = stiffness(); }
   double stored_energy(const double* s) const { return 0.5 * stiffness() * s[0] * s[0]; }
   void sliding_state(double, double v, double* s) const { s[0] = v > 0 ? z_y : v < 0 ? -z_y : 0.0; }
-  // At fy = 0 the state moves no force: the integrators leave it out (a model that carries every
-  // law, as the virtual rig's does, then integrates what it did before this law was listed).
+  // At fy = 0 the state moves no force: the integrators leave it out, so a model that carries every
+  // law at zero but the ones it uses (the virtual rig's) integrates no component for it.
   bool states_frozen() const { return fy == 0.0; }
   Describing describing(double Z, double w) const { return periodic_describing(*this, Z, w); }
 };
