@@ -252,4 +252,5 @@ TEST_CASE("residual surface memory gate: memory found in hysteresis records of e
   check_memory("Dahl", DahlFriction{1.0, 5e-4}, 91);
   check_memory("LuGre", [] { LuGreFriction l; l.fc = 1.0; l.z_ps = 3e-4; return l; }(), 101);
   check_memory("Maxwell-slip", [] { MaxwellSlipFriction<> l; l.fc = 1.0; l.z_ps = 1e-3; return l; }(), 111);
+  check_memory("Bouc-Wen", [] { BoucWenHysteresis l; l.fy = 1.0; l.z_y = 1e-3; l.n_excess = 1.0; l.u = 0.5; return l; }(), 121);
 }

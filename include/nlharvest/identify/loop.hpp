@@ -379,10 +379,13 @@ class IdentificationLoop {
       deferred_.clear();
       return false;
     }
-    const double ratio = diagnose(current.model, d_, current.evaluation).residual_to_noise;
-    const std::string why = memory_verdict_ + "; the model without them leaves " + detail::num_text(ratio) +
-                            " x the noise floor (unexplained above " + detail::num_text(o_.unexplained_ratio) + ")";
-    const bool tried = ratio > o_.unexplained_ratio;
+    const Diagnosis g = diagnose(current.model, d_, current.evaluation);
+    const std::string left = g.noise_floor_unknown.empty()
+                                 ? detail::num_text(g.residual_to_noise) + " x the noise floor (unexplained above " +
+                                       detail::num_text(o_.unexplained_ratio) + ")"
+                                 : "a residual that cannot be compared with the noise floor: " + g.noise_floor_unknown;
+    const std::string why = memory_verdict_ + "; the model without them leaves " + left;
+    const bool tried = g.residual_to_noise > o_.unexplained_ratio;
     out_.notes.push_back((tried ? "tried after the laws without states: " : "not tried: ") + deferred_names() +
                          " (laws with internal states; " + why + ")");
     say(out_.notes.back());
@@ -1087,7 +1090,7 @@ class IdentificationLoop {
                             "are candidates from the first round when the start model's residual grows with the travel "
                             "since the last velocity reversal at the same (z, z'), as hysteresis makes it (at least " +
            detail::num_text(100 * ResidualSurfaceOptions{}.memory_share) +
-           "% of the scatter inside the cells of its residual surface, twice what chance gives and twice what it "
+           "% of the scatter inside the cells of its residual surface, twice what chance gives and more than it "
            "explains with the opposite sign, a lag's), and stay "
            "candidates while the residual after each accepted round still does; otherwise, or once held back again, "
            "they are tried, in further rounds, only if the rounds without them leave the residual unexplained; "
