@@ -83,6 +83,7 @@ inline nlohmann::json diagnosis_json(const Diagnosis& g) {
   return {{"noise_floor_m", num(g.noise_floor_m)}, {"z_noise_floor_m", num(g.z_noise_floor_m)},
           {"input_noise_floor_m", num(g.input_noise_floor_m)},
           {"output_residual_rms_m", num(g.output_residual_rms_m)}, {"residual_to_noise", num(g.residual_to_noise)},
+          {"noise_floor_unknown", g.noise_floor_unknown.empty() ? nlohmann::json(nullptr) : nlohmann::json(g.noise_floor_unknown)},
           {"force_residual_rms_N", num(g.force_residual_rms_N)}, {"odd_harmonic_fraction", num(g.odd_fraction)},
           {"reversal_concentration", num(g.reversal_concentration)},
           {"extreme_concentration", num(g.extreme_concentration)},
@@ -436,7 +437,10 @@ inline int validate_main(const IdentifyArgs& a, const DataSetOptions& given, std
   for (const auto& n : notes) std::cout << "note: " << n << "\n";
   std::cout << "  start model: " << detail::errors_line(eb.errors) << "\n"
             << "  final model: " << detail::errors_line(ea.errors) << "\n"
-            << "  final residual " << detail::num(ga.residual_to_noise, "%.3g") << " x the noise floor\n"
+            << "  final residual "
+            << (ga.noise_floor_unknown.empty() ? detail::num(ga.residual_to_noise, "%.3g") + " x the noise floor"
+                                               : "not compared with the noise floor: " + ga.noise_floor_unknown)
+            << "\n"
             << "  final model " << describe(sa) << "\n"
             << "wrote " << a.out << "/report.json, " << a.out << "/fits/*.csv\n";
   return 0;
