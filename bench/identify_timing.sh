@@ -1,9 +1,14 @@
 #!/usr/bin/env bash
-# Times nlh-identify on the three workloads of its speed targets (issue 10, item 7), each on 2
-# threads, and prints each wall time against its target:
-#   EMPS       the measured EMPS record, no flags (controller fitted from the record)    < 10 s
-#   broadband  one force-driven multisine record of 90 000 samples (virtual rig)          < 30 s
-#   stepped    12 stepped-sine base-driven records, 25 s at 200 Hz, Coulomb friction      < 15 s
+# Times nlh-identify on the workloads of its speed targets, each on 2 threads, and prints each
+# wall time against its target:
+#   EMPS        the measured EMPS record, no flags (controller fitted from the record)        < 10 s
+#   broadband   one force-driven multisine record of 90 000 samples (virtual rig)              < 30 s
+#   stepped     12 stepped-sine base-driven records, 25 s at 200 Hz: the base rig (linear
+#               spring, linear damping, Coulomb friction), then the same with one undeclared
+#               effect each (hardening spring, quadratic damping, cubic damping, end stops, a
+#               force offset: asymmetric friction) and with two at once                        < 15 s each
+#   memory      3 force-driven multisine records of 40 000 samples with Dahl friction, and with
+#               Bouc-Wen hysteresis, in place of Coulomb's                                     < 60 s each
 #
 #   identify_timing.sh BUILD_DIR SOURCE_DIR WORK_DIR    -> WORK_DIR/identify.csv (one row per workload)
 #
@@ -55,8 +60,32 @@ measure emps "EMPS record (no flags)" 10 --data "$root/tests/data/emps/estimatio
   --records 1 --duration 300 --sample-rate 300 --seed 21 >"$work/broadband.log"
 measure broadband "multisine force record (90 000 samples)" 30 --data "$work/broadband"
 
-# 3. twelve stepped-sine base-driven records: 4 frequencies x 3 amplitudes, 25 s at 200 Hz
-# shellcheck disable=SC2086
-"$rig" --out "$work/stepped12" $base --excitation stepped-sine --frequencies-hz 4,5,6,7 \
-  --amplitudes 0.002,0.004,0.008 --duration 25 --sample-rate 200 --ramp 2 --seed 5 >"$work/stepped12.log"
-measure stepped12 "12 stepped-sine records (25 s at 200 Hz)" 15 --data "$work/stepped12"
+# 3. twelve stepped-sine base-driven records: 4 frequencies x 3 amplitudes, 25 s at 200 Hz, with
+#    no effect beyond the start model's and then with each undeclared effect (slug|label|rig flags)
+stepped_sets=("stepped12|12 stepped-sine records (25 s at 200 Hz)|"
+  "stepped12_hardening|12 stepped-sine records, hardening spring|--law cubic_stiffness.k3=2e6"
+  "stepped12_quadratic|12 stepped-sine records, quadratic damping|--law quadratic_damping.c2=20"
+  "stepped12_cubic_damping|12 stepped-sine records, cubic damping|--law cubic_damping.c3=200"
+  "stepped12_end_stops|12 stepped-sine records, end stops|--law end_stops.gap=0.02 --law end_stops.kc=2e4"
+  "stepped12_offset|12 stepped-sine records, asymmetric friction|--law force_offset.f0=0.5"
+  "stepped12_two|12 stepped-sine records, hardening + quadratic damping|--law cubic_stiffness.k3=2e6 --law quadratic_damping.c2=20")
+for set in "${stepped_sets[@]}"; do
+  IFS='|' read -r slug label flags <<<"$set"
+  # shellcheck disable=SC2086
+  "$rig" --out "$work/$slug" $base $flags --excitation stepped-sine --frequencies-hz 4,5,6,7 \
+    --amplitudes 0.002,0.004,0.008 --duration 25 --sample-rate 200 --ramp 2 --seed 5 >"$work/$slug.log"
+  measure "$slug" "$label" 15 --data "$work/$slug"
+done
+
+# 4. laws with internal states: 3 force-driven multisine records of 40 000 samples (133.3 s at 300 Hz),
+#    the memory law in place of Coulomb friction (which the start model declares)
+memory="--mass 2 --effective-mass 2.5 --c1 3 --fs 0 --stiffness 1974 --excitation multisine --drive force \
+--band-hz 1,15 --amplitude 3 --records 3 --duration 133.33 --sample-rate 300 --seed 31"
+memory_sets=("memory_dahl|3 multisine records of 40 000 samples, Dahl|--law dahl_friction.fc=1 --law dahl_friction.z_ps=5e-4"
+  "memory_bouc_wen|3 multisine records of 40 000 samples, Bouc-Wen|--law bouc_wen_hysteresis.fy=1 --law bouc_wen_hysteresis.z_y=1e-3 --law bouc_wen_hysteresis.n_excess=1 --law bouc_wen_hysteresis.u=0.5")
+for set in "${memory_sets[@]}"; do
+  IFS='|' read -r slug label flags <<<"$set"
+  # shellcheck disable=SC2086
+  "$rig" --out "$work/$slug" $memory $flags >"$work/$slug.log"
+  measure "$slug" "$label" 60 --data "$work/$slug"
+done
