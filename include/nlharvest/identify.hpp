@@ -10,6 +10,7 @@
 #include "identify/least_squares.hpp"
 #include "identify/dataset.hpp"
 #include "identify/equation_error.hpp"
+#include "identify/nonlinear_starts.hpp"
 #include "identify/output_error.hpp"
 #include "identify/residual_surface.hpp"
 #include "identify/diagnose.hpp"

@@ -76,7 +76,8 @@ struct Controller {
 /// (one instantiation of the integrator): -m a_base(t), the force F(t), or a
 /// linear position controller tracking z_ref(t) (closed loop, see Controller).
 struct RecordDrive {
-  enum Kind { base_acceleration, force, position_feedback } kind = base_acceleration;
+  // none: the record's drive is within its noise (a free decay, a release test), simulated undriven
+  enum Kind { base_acceleration, force, position_feedback, none } kind = base_acceleration;
   SmoothSignal signal;        // a_base [m/s^2], F [N] or z_ref [m]
   SmoothSignal signal_rate;   // z_ref' [m/s] (position feedback with feed-forward only)
   Controller controller;
@@ -88,6 +89,7 @@ struct RecordDrive {
         const double ff = controller.feedforward_gain != 0 ? controller.feedforward_gain * signal_rate(t) : 0.0;
         return controller.position_gain * (signal(t) - z) - controller.velocity_gain * v + ff;
       }
+      case none: return 0.0;
     }
     return 0.0;
   }
@@ -147,6 +149,10 @@ struct DataSet {
   std::vector<std::string> notes;   // what was assumed (mass scale, split)
 
   std::size_t size() const { return records.size(); }
+  /// No record is driven beyond its noise: a free motion, which fixes only the forces' ratios to M.
+  bool undriven() const {
+    return !drive_of.empty() && std::all_of(drive_of.begin(), drive_of.end(), [](const RecordDrive& e) { return e.kind == RecordDrive::none; });
+  }
 };
 
 namespace detail {
@@ -347,6 +353,22 @@ inline void set_controller(DataSet& d, const DataSetOptions& o) {
   d.closed_loop = d.controller.known();
 }
 
+/// Record i's excitation is its sensor's noise: its spread is within 3 times the noise estimated
+/// from its spectrum or, for a base drive, below 1% of the response's acceleration. Simulated with
+/// it, a model would answer noise the true system never felt.
+inline bool drive_within_noise(const DataSet& d, std::size_t i) {
+  const Record& r = d.records[i];
+  const PreparedRecord& p = d.prepared[i];
+  double mean = 0, spread = 0, accel = 0;
+  for (double x : r.excitation) mean += x;
+  mean /= double(r.excitation.size());
+  for (double x : r.excitation) spread += (x - mean) * (x - mean);
+  for (double x : p.a) accel += x * x;
+  spread = std::sqrt(spread / double(r.excitation.size()));
+  accel = std::sqrt(accel / double(std::max<std::size_t>(1, p.a.size())));
+  return spread <= 3 * p.noise_excitation || (d.drive == Drive::base_acceleration && spread < 0.01 * accel);
+}
+
 /// What drives each record in simulation.
 inline RecordDrive record_drive(const DataSet& d, std::size_t i) {
   const Record& r = d.records[i];
@@ -360,6 +382,8 @@ inline RecordDrive record_drive(const DataSet& d, std::size_t i) {
       e.signal_rate = SmoothSignal(r.t, rate, r.path + " z_ref'");
     }
     e.controller = d.controller;
+  } else if (drive_within_noise(d, i)) {
+    e.kind = RecordDrive::none;
   } else {
     e.kind = d.drive == Drive::force ? RecordDrive::force : RecordDrive::base_acceleration;
     e.signal = SmoothSignal(r.t, d.prepared[i].drive, r.path + " excitation");
@@ -371,7 +395,8 @@ inline RecordDrive record_drive(const DataSet& d, std::size_t i) {
 /// level, filtered as the drive is; `seed` picks the realisation. None in closed loop (the simulation
 /// is driven by z_ref there, not by the force sensor) or when no excitation noise was estimated.
 inline bool has_noisy_drive(const DataSet& d, std::size_t i) {
-  return d.drive_of[i].kind != RecordDrive::position_feedback && d.prepared[i].noise_excitation > 0;
+  return d.drive_of[i].kind != RecordDrive::position_feedback && d.drive_of[i].kind != RecordDrive::none &&
+         d.prepared[i].noise_excitation > 0;
 }
 inline std::optional<RecordDrive> noisy_drive(const DataSet& d, std::size_t i, std::uint64_t seed) {
   if (!has_noisy_drive(d, i)) return std::nullopt;
@@ -426,7 +451,13 @@ inline DataSet make_dataset(std::vector<Record> records, const DataSetOptions& o
   detail::set_mass(d, o);
   detail::prepare_records(d, o);
   detail::set_controller(d, o);
-  for (std::size_t i = 0; i < d.records.size(); ++i) d.drive_of.push_back(detail::record_drive(d, i));
+  std::string undriven;
+  for (std::size_t i = 0; i < d.records.size(); ++i) {
+    d.drive_of.push_back(detail::record_drive(d, i));
+    if (d.drive_of.back().kind == RecordDrive::none) undriven += (undriven.empty() ? "" : ", ") + d.records[i].name;
+  }
+  if (!undriven.empty())
+    d.notes.push_back("simulated undriven, their excitation being its sensor's noise: " + undriven);
   detail::split(d, o, evaluation_only);
   return d;
 }

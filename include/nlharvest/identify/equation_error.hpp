@@ -261,6 +261,16 @@ std::vector<std::size_t> free_parameters(const Model& model, const std::vector<s
   return out;
 }
 
+/// The shape parameters of one law (indices into Model::parameters()): those a fit starts from a grid.
+template <class Model>
+std::vector<std::size_t> shape_parameters(const Model& model, std::size_t law) {
+  std::vector<std::size_t> out;
+  const auto ps = model.parameters();
+  for (std::size_t j = 0; j < ps.size(); ++j)
+    if (ps[j].law == int(law) && ps[j].shape) out.push_back(j);
+  return out;
+}
+
 /// Weighted equation-error residual and its Jacobian in the free parameters.
 template <class Model>
 struct EquationErrorProblem {
@@ -310,6 +320,32 @@ struct EquationErrorProblem {
     }
   }
 };
+
+/// Amplitude parameters of `law` whose equation-error column is collinear with another law's
+/// (a newly added law's term that an active one already carries): a fit pins them.
+template <class Model>
+std::vector<std::size_t> collinear_parameters(const Model& m, const EquationErrorData& data, std::size_t law) {
+  std::vector<std::size_t> pinned;
+  EquationErrorProblem<Model> prob{m, &data, free_parameters(m), m.parameters()};
+  Eigen::MatrixXd J;
+  Eigen::VectorXd r;
+  const Eigen::VectorXd q = prob.start();
+  prob.residual(q, r);
+  prob.jacobian(q, r, J);
+  for (std::size_t a = 0; a < prob.free.size(); ++a) {
+    const auto& pa = prob.info[prob.free[a]];
+    if (pa.law != int(law) || pa.shape) continue;
+    for (std::size_t b = 0; b < prob.free.size(); ++b) {
+      if (prob.info[prob.free[b]].law == int(law)) continue;
+      const double na = J.col(Eigen::Index(a)).norm(), nb = J.col(Eigen::Index(b)).norm();
+      if (na > 0 && nb > 0 && std::abs(J.col(Eigen::Index(a)).dot(J.col(Eigen::Index(b)))) / (na * nb) > 0.995) {
+        pinned.push_back(prob.free[a]);
+        break;
+      }
+    }
+  }
+  return pinned;
+}
 
 struct EquationErrorFit {
   double cost = 0.0;                // weighted sum of squares

@@ -35,6 +35,7 @@
 #include "diagnose.hpp"
 #include "equation_error.hpp"
 #include "model.hpp"
+#include "nonlinear_starts.hpp"
 #include "output_error.hpp"
 
 namespace nlh {
@@ -199,6 +200,7 @@ class IdentificationLoop {
     make_windows();
     ee_ = equation_error_data(d, d.train);
     if (ee_.samples.size() < 16) throw InvalidParameter("too few moving samples to identify from (the mass hardly moves)");
+    hold_mass_if_undriven();
   }
 
   Identification<Model> run() {
@@ -297,6 +299,15 @@ class IdentificationLoop {
         candidates_.push_back(std::size_t(i));
       }
     }
+  }
+
+  /// Undriven records (a free decay, a release test) obey M z'' + f(z, z') = 0 at any common
+  /// scale of M and the forces: a fit could shrink them all towards zero. M is held at the mass.
+  void hold_mass_if_undriven() {
+    if (!d_.undriven()) return;
+    pinned_.push_back(0);   // M
+    out_.notes.push_back("M held at " + detail::num_text(d_.m) + " kg: no record is driven beyond its noise, and a "
+                         "free motion fixes only the forces' ratios to the mass");
   }
 
   /// Rounds from `round` on (at most max_effects of them); true if one kept a trial.
@@ -460,9 +471,31 @@ class IdentificationLoop {
     }
   }
 
+  /// A short fit on the screen window. Undriven records have no drive to hold the phase of a free
+  /// run, so a model a little off loses it within the window: the fit grows from the records' start.
+  double screen_fit(Model& m, const std::vector<std::size_t>& pin, const OutputErrorOptions& so) {
+    if (d_.undriven()) grow_from_start(m, screen_segments_, pin, so);
+    return short_fit(m, screen_segments_, pin, so);
+  }
+  /// Short fits on windows from the records' start, doubling from four cycles of the fastest
+  /// record's characteristic frequency to half of `segments`.
+  void grow_from_start(Model& m, const std::vector<Segment>& segments, const std::vector<std::size_t>& pin,
+                       const OutputErrorOptions& so) {
+    double fastest_hz = 0, longest_s = 0;
+    for (const Segment& s : segments) {
+      const PreparedRecord& p = d_.prepared[s.record];
+      fastest_hz = std::max(fastest_hz, p.characteristic_hz);
+      longest_s = std::max(longest_s, double(s.end - s.begin) / p.fs);
+    }
+    if (!(fastest_hz > 0)) return;
+    for (double window_s = 4 / fastest_hz; window_s < 0.5 * longest_s; window_s *= 2)
+      short_fit(m, shortened(segments, 0.0, window_s), pin, so);
+  }
+
   /// Full output-error fit on the fit window and evaluation on every sample. Without standard
   /// errors (a trial that may be rejected), add_standard_errors completes it when it is kept.
   FittedModel<Model> refit(Model m, const std::vector<std::size_t>& pin, unsigned threads, bool standard_errors = true) {
+    if (d_.undriven()) grow_from_start(m, fit_segments_, pin, short_options(o_.screen_iterations, threads));   // as in screen_fit
     OutputErrorOptions oe = o_.output_error;
     oe.threads = threads;
     oe.standard_errors = standard_errors;
@@ -492,13 +525,6 @@ class IdentificationLoop {
     const double n = double(a.residuals) / std::max(1.0, a.inflation);
     return n * std::log(b.train_cost / a.train_cost) + double(b.free_count - a.free_count) * std::log(n);
   }
-  static std::vector<std::size_t> shape_params(const Model& m, std::size_t law) {
-    std::vector<std::size_t> s;
-    const auto info = m.parameters();
-    for (std::size_t j = 0; j < info.size(); ++j)
-      if (info[j].law == int(law) && info[j].shape) s.push_back(j);
-    return s;
-  }
   /// The law a trial adds (or puts in place of others) has no amplitude beyond drop_sigmas
   /// standard errors: the drop rule's Wald test, applied before the law is kept, so that
   /// a gain a law of negligible size brings (fitting noise at the floor) is not an effect.
@@ -522,29 +548,7 @@ class IdentificationLoop {
     }
     return any;
   }
-  // collinear parameters of a newly added law are pinned (the existing term already carries them)
-  std::vector<std::size_t> collinear(const Model& m, std::size_t law) const {
-    std::vector<std::size_t> pinned;
-    EquationErrorProblem<Model> prob{m, &ee_, free_parameters(m), m.parameters()};
-    Eigen::MatrixXd J;
-    Eigen::VectorXd r;
-    const Eigen::VectorXd q = prob.start();
-    prob.residual(q, r);
-    prob.jacobian(q, r, J);
-    for (std::size_t a = 0; a < prob.free.size(); ++a) {
-      const auto& pa = prob.info[prob.free[a]];
-      if (pa.law != int(law) || pa.shape) continue;
-      for (std::size_t b = 0; b < prob.free.size(); ++b) {
-        if (prob.info[prob.free[b]].law == int(law)) continue;
-        const double na = J.col(Eigen::Index(a)).norm(), nb = J.col(Eigen::Index(b)).norm();
-        if (na > 0 && nb > 0 && std::abs(J.col(Eigen::Index(a)).dot(J.col(Eigen::Index(b)))) / (na * nb) > 0.995) {
-          pinned.push_back(prob.free[a]);
-          break;
-        }
-      }
-    }
-    return pinned;
-  }
+  std::vector<std::size_t> collinear(const Model& m, std::size_t law) const { return collinear_parameters(m, ee_, law); }
 
   // ---- the starting model ----
   Model start_structure() const {
@@ -560,7 +564,7 @@ class IdentificationLoop {
   std::vector<std::pair<std::string, Model>> start_models() {
     const Model s0 = start_structure();
     std::vector<std::size_t> shapes;
-    for (std::size_t i : start_) for (std::size_t j : shape_params(s0, i)) shapes.push_back(j);
+    for (std::size_t i : start_) for (std::size_t j : shape_parameters(s0, i)) shapes.push_back(j);
     std::vector<std::pair<std::string, Model>> out;
     Model ee = s0;
     fit_equation_error(ee, d_, ee_, pinned_, shapes, o_.output_error.threads);
@@ -587,7 +591,19 @@ class IdentificationLoop {
       fit_equation_error(m, d_, ee_, {0}, shapes, o_.output_error.threads);
       out.emplace_back("mass prior M = m", m);
     }
+    if (d_.undriven())
+      for (auto& [name, m] : out) m = at_mass_scale(m);
     return out;
+  }
+  /// The model with M = m and every force amplitude scaled with it: the same free motion.
+  Model at_mass_scale(Model m) const {
+    const double factor = d_.m / m.M;
+    const auto info = m.parameters();
+    auto p = m.values();
+    for (std::size_t j = 0; j < info.size(); ++j)
+      if (info[j].law < 0 || !info[j].shape) p[j] *= factor;
+    m.set_values(p);
+    return m;
   }
   /// The start structure with M and its first linear damping and stiffness terms from a
   /// linear fit (other amplitudes zero); `held` gets their indices.
@@ -620,7 +636,7 @@ class IdentificationLoop {
       fitted[k] = starts[k].second;
       say("start " + starts[k].first + ": short output-error fit");
       initial[k] = output_error_cost(fitted[k], d_, screen_segments_, so);
-      cost[k] = short_fit(fitted[k], screen_segments_, pinned_, so);
+      cost[k] = screen_fit(fitted[k], pinned_, so);
     });
     double best_cost = std::numeric_limits<double>::infinity();
     Model best = starts.front().second;
@@ -632,12 +648,30 @@ class IdentificationLoop {
     say("start model: full output-error fit");
     FittedModel<Model> fm = refit(best, pinned_, o_.output_error.threads);
     if (start_error(fm) > o_.start_failure_nrmse) {
-      say("start model explains less than half the output variance: trying harder");
-      auto [harder, index] = fit_start_growing(starts);
-      if (start_error(harder) < start_error(fm)) fm = harder, chosen = index;
+      say("start model explains less than half the output variance: trying harder, with nonlinear starts too");
+      auto harder_starts = starts;
+      const std::size_t linear = starts.size();
+      for (auto& p : nonlinear_starts(start_structure(), d_, ee_, candidates_, pinned_, {}, o_.output_error.threads))
+        harder_starts.emplace_back(p.name, p.model);
+      start_count_ = harder_starts.size();
+      auto [harder, index] = fit_start_growing(harder_starts);
+      if (start_error(harder) < start_error(fm)) {
+        fm = harder, chosen = index;
+        if (index - (out_.starts.size() - harder_starts.size()) >= linear) note_nonlinear_start(fm.model);
+      }
     }
     out_.starts[chosen].chosen = true;
     return fm;
+  }
+  /// The start model holds laws beyond the start laws: say which, and why.
+  void note_nonlinear_start(const Model& m) {
+    std::string laws;
+    for (std::size_t i = 0; i < Model::law_count; ++i)
+      if (m.active(i) && std::find(start_.begin(), start_.end(), i) == start_.end()) laws += (laws.empty() ? "" : ", ") + law_name(i);
+    out_.notes.push_back("the start model has " + laws + " beyond the start laws: no linear start explained half of "
+                         "the output variance, and of the nonlinear starts the equation error proposed this one did "
+                         "best by output error");
+    say(out_.notes.back());
   }
   /// A short-window cost as an NRMSE in percent, rms over the records.
   double short_window_nrmse(double cost) const { return 100 * std::sqrt(cost / double(screen_segments_.size())); }
@@ -783,7 +817,7 @@ class IdentificationLoop {
     m.set_active(c, true);
     add.pinned = pinned_;
     for (std::size_t j : collinear(m, c)) add.pinned.push_back(j);
-    const auto shapes = shape_params(m, c);
+    const auto shapes = shape_parameters(m, c);
     Model ee_best = m;
     const EquationErrorFit f = fit_equation_error(ee_best, d_, ee_, add.pinned, shapes, threads);
     add.step.equation_error_reduction_percent = base_cost > 0 ? 100 * (1.0 - f.cost / base_cost) : 0.0;
@@ -818,7 +852,7 @@ class IdentificationLoop {
     std::vector<double> cost(n);
     parallel_for(n, threads, [&](std::size_t s) {
       fitted[s] = starts[s].model;
-      cost[s] = short_fit(fitted[s], screen_segments_, pin, so);
+      cost[s] = screen_fit(fitted[s], pin, so);
     });
     best_cost = std::numeric_limits<double>::infinity();
     Model best = starts.front().model;
@@ -857,7 +891,7 @@ class IdentificationLoop {
     m.set_active(c, true);
     rep.pinned = pinned_;
     for (std::size_t j : collinear(m, c)) rep.pinned.push_back(j);
-    const auto shapes = shape_params(m, c);
+    const auto shapes = shape_parameters(m, c);
     Model ee_best = m;
     fit_equation_error(ee_best, d_, ee_, rep.pinned, shapes, threads);
     auto starts = candidate_starts(c, now, m, ee_best, rep.pinned, shapes, threads);

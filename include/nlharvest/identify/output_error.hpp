@@ -76,7 +76,8 @@ SimulatedRecord simulate_record_driven(const Model& model, const DataSet& d, std
   o.v_scale = std::max(p.v_rms, 1e-12);
   o.e_scale = std::max(model.M * p.v_rms * p.v_rms, 1e-300);
   o.stuck_max_step = p.dt;
-  const Trajectory tr = simulate(osc, times, p.z[index.front()], p.v[index.front()], o);
+  const bool first = index.front() == 0;
+  const Trajectory tr = simulate(osc, times, first ? p.z_start : p.z[index.front()], first ? p.v_start : p.v[index.front()], o);
   SimulatedRecord out;
   out.index = index;
   out.z = tr.z;

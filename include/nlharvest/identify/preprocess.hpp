@@ -14,7 +14,10 @@
 // window is sized by the slowest substantial component of the response (or the
 // nominal frequency of a stepped sine).
 #pragma once
+#include <Eigen/Dense>
+
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <complex>
 #include <cstdint>
@@ -552,6 +555,7 @@ struct PreparedRecord {
   std::vector<double> excitation;   // excitation filtered like z (base acceleration or force), for the equation error
   std::vector<double> drive;        // excitation filtered only above its own band: drives the simulation
   std::size_t edge = 0;             // samples at each end spoiled by the filter, skipped by equation error
+  double z_start = 0.0, v_start = 0.0;   // state at the first sample, where simulations start (start_state)
   double z_rms = 0.0;               // m, rms of z about its mean (NRMSE denominator)
   double v_rms = 0.0;
   double excitation_rms = 0.0;
@@ -600,6 +604,40 @@ inline void differentiate(const std::vector<double>& t, const std::vector<double
   a[0] = a[1];
   a[n - 1] = a[n - 2];
 }
+/// Least-squares polynomial of `degree` through z over the first w samples: its value and slope at
+/// the first sample, and the slope's weights on the samples.
+struct StartPolynomial {
+  double z = 0, v = 0;
+  Eigen::VectorXd slope_weights;
+};
+inline StartPolynomial start_polynomial(const std::vector<double>& t, const std::vector<double>& z, std::size_t w, int degree) {
+  const double T = t[w - 1] - t[0];
+  Eigen::MatrixXd A(Eigen::Index(w), degree + 1);
+  Eigen::VectorXd b = Eigen::VectorXd::Zero(Eigen::Index(w));
+  for (std::size_t i = 0; i < w; ++i) {
+    const double x = (t[i] - t[0]) / T;   // scaled time: a well-conditioned basis
+    for (int j = 0; j <= degree; ++j) A(Eigen::Index(i), j) = std::pow(x, j);
+    b[Eigen::Index(i)] = z[i];
+  }
+  const Eigen::MatrixXd pinv = A.completeOrthogonalDecomposition().pseudoInverse();
+  const Eigen::VectorXd c = pinv * b;
+  return {c[0], c[1] / T, pinv.row(1).transpose() / T};
+}
+
+/// The state (z, z') at the first sample, where simulations start, from a least-squares cubic
+/// through the raw z. The zero-phase filter cannot give it: its odd reflection at the ends zeroes
+/// the curvature there, so a record released from a displacement (a free decay, a record cut from
+/// a longer one) would start its simulation with the velocity of a later instant. The window spans
+/// 0.5 rad of the highest frequency standing above the noise (`band_hz`), where the cubic's
+/// truncation error stays small; at least 7 samples, against the noise.
+inline std::array<double, 2> start_state(const std::vector<double>& t, const std::vector<double>& z, double band_hz,
+                                         double cutoff_hz, double fs) {
+  if (z.size() < 7) return {z.front(), (z[1] - z[0]) / (t[1] - t[0])};
+  const double span_s = band_hz > 0 ? 0.5 / (2 * pi * band_hz) : 1 / (2 * cutoff_hz);
+  const std::size_t w = std::min(z.size(), std::max<std::size_t>(7, std::size_t(std::ceil(span_s * fs)) + 1));
+  const StartPolynomial c = start_polynomial(t, z, w, 3);
+  return {c.z, c.v};
+}
 }  // namespace detail
 
 /// Filters a record and differentiates it. Cutoffs not fixed by the options are chosen from this
@@ -629,6 +667,9 @@ inline PreparedRecord preprocess(const Record& r, const PreprocessOptions& o = {
   p.excitation = zero_phase_lowpass(r.excitation, p.cutoff_hz, p.fs);
   p.drive = zero_phase_lowpass(r.excitation, p.drive_cutoff_hz, p.fs);
   detail::differentiate(r.t, p.z, p.v, p.a);
+  const auto start = detail::start_state(r.t, r.z, p.band_hz, p.cutoff_hz, p.fs);
+  p.z_start = start[0];
+  p.v_start = start[1];
   p.noise_v = p.noise_z * detail::derivative_noise_gain(n, p.cutoff_hz, p.fs, p.dt);
   p.edge = std::min<std::size_t>(n / 4, std::size_t(std::ceil(p.fs / p.cutoff_hz)) + 2);
   double mz = 0;
