@@ -1,0 +1,237 @@
+// Stationary random drive: realisations against their PSD, Monte Carlo against the closed
+// forms of the linear oscillator under white base acceleration and the exact stationary
+// density of a Duffing oscillator, Gaussian linearisation against both, and its known
+// failures reported.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <fstream>
+#include <string>
+
+#include <nlharvest/random.hpp>
+
+using namespace nlh;
+
+namespace {
+using LinearHarvester = Oscillator<LinearViscous, LinearSpring, SampledBaseAcceleration>;
+using DuffingHarvester = Oscillator<LinearViscous, Forces<LinearSpring, CubicSpring>, SampledBaseAcceleration>;
+using FrictionHarvester = Oscillator<Forces<LinearViscous, CoulombFriction>, LinearSpring, SampledBaseAcceleration>;
+
+constexpr double m = 1.0, M = 1.0, G0 = 0.01;    // kg, kg, (m/s^2)^2/Hz
+constexpr double f_min = 0.05, f_max = 40.0;     // Hz: the white band
+const double wn = 2 * pi * 2.0;                  // rad/s: a 2 Hz oscillator
+
+Psd white() { return band_limited_white(G0, f_min, f_max); }
+
+MonteCarloOptions mc_options(std::size_t realisations) {
+  MonteCarloOptions o;
+  o.duration_s = 100;
+  o.transient_s = 20;
+  o.min_realisations = o.max_realisations = realisations;
+  o.threads = 2;
+  return o;
+}
+
+/// Monte Carlo with tolerances scaled by the linearisation (which also gives the comparison).
+template <class Osc>
+MonteCarloResult run_mc(const Osc& osc, MonteCarloOptions o, const LinearisationResult& lin) {
+  o.scale_tolerances(lin.z_rms, lin.v_rms, lin.P_harvest + lin.P_loss);
+  return monte_carlo(osc, white(), o);
+}
+
+LinearisationOptions lin_options() {
+  LinearisationOptions o;
+  o.period_s = 120;
+  return o;
+}
+
+// One-sided G0 per Hz is the two-sided S0 = G0 / (4 pi) per rad/s: the variance int_0^inf G df
+// equals int_-inf^inf S dw = 2 int_0^inf S(2 pi f) 2 pi df. For M z'' + c z' + k z = -m a with
+// white a: E[z'^2] = pi S0 m^2 / (M c), so the mean power c E[z'^2] = pi m^2 S0 / M = m^2 G0 / (4 M)
+// whatever c and k, and E[z^2] = pi S0 m^2 / (c k) = m^2 G0 / (4 c k).
+double closed_form_power() { return pi * m * m * (G0 / (4 * pi)) / M; }
+double closed_form_z_rms(double c, double k) { return std::sqrt(pi * m * m * (G0 / (4 * pi)) / (c * k)); }
+
+/// The part of the white-noise power above f_max that the band leaves out (the response to
+/// a far-above-resonance drive is z' ~ -a / (i w), so c |a|^2 / w^2 is lost per unit PSD).
+double power_above_band(double c) { return m * m * G0 * c / (M * M * 4 * pi * pi * f_max) / closed_form_power(); }
+}  // namespace
+
+TEST_CASE("random drive: realisations carry the one-sided PSD and depend only on seed and index") {
+  const SpectralRepresentation drive(white(), 120.0, 8.0);
+  CHECK(drive.variance() == Approx(G0 * (f_max - f_min)).epsilon(2e-3));   // sum of G df over the lines
+  const SampledSignal a = drive.realise(7, 3), again = drive.realise(7, 3), other = drive.realise(7, 4);
+  CHECK(a.values() == again.values());
+  CHECK(a.values() != other.values());
+  double ms = 0;
+  for (std::size_t i = 0; i + 1 < a.values().size(); ++i) ms += a.values()[i] * a.values()[i];
+  ms /= double(a.values().size() - 1);
+  CHECK(ms == Approx(drive.variance()).epsilon(1e-9));   // equal amplitudes: every realisation holds it exactly
+
+  // the Welch estimate of a realisation read back as a record gives G0 across the band
+  Record r;
+  r.t = a.times();
+  r.excitation = a.values();
+  r.sample_rate_hz = 1.0 / drive.sample_interval();
+  r.path = "realisation";
+  const Psd measured = record_psd(r);
+  double sum = 0;
+  int n = 0;
+  for (double f = 1.0; f < 30.0; f += 0.01, ++n) sum += measured(f);
+  CHECK(sum / n == Approx(G0).epsilon(0.02));
+}
+
+TEST_CASE("random drive: a PSD file is read with its errors naming file, line and column") {
+  const std::string path = std::string(NLH_BINARY_DIR) + "/psd_test.csv";
+  {
+    std::ofstream(path) << "# a shaker table\nfrequency [Hz],PSD\n1,0.01\n10,0.02\n100,0.001\n";
+    const Psd p = read_psd_file(path);
+    CHECK(p.f_min_hz == 1.0);
+    CHECK(p.f_max_hz == 100.0);
+    CHECK(p(5.5) == Approx(0.015));
+    CHECK(p(200.0) == 0.0);
+  }
+  std::ofstream(path) << "frequency_Hz,PSD\n1,0.01\n10,-0.02\n";
+  CHECK_THROWS_WITH(read_psd_file(path), Catch::Contains("psd_test.csv:3: column 2") && Catch::Contains("negative"));
+  std::ofstream(path) << "frequency_Hz,PSD\n1,0.01\n1,0.02\n";
+  CHECK_THROWS_WITH(read_psd_file(path), Catch::Contains("psd_test.csv:3: column 1") && Catch::Contains("does not increase"));
+  std::ofstream(path) << "1,0.01\n2,0.02\n";
+  CHECK_THROWS_WITH(read_psd_file(path), Catch::Contains("psd_test.csv:1") && Catch::Contains("header row"));
+  std::ofstream(path) << "frequency_Hz,PSD\n1,x\n";
+  CHECK_THROWS_WITH(read_psd_file(path), Catch::Contains("psd_test.csv:2: column 2"));
+}
+
+TEST_CASE("Monte Carlo: linear oscillator under white base acceleration gives m^2 G0 / (4 M), whatever c and k") {
+  for (const double zeta : {0.05, 0.1}) {
+    const double k = M * wn * wn * (zeta == 0.05 ? 1.0 : 2.25), c = 2 * zeta * std::sqrt(k * M);
+    const LinearHarvester osc(m, LinearViscous{c, Power::harvested}, LinearSpring{k}, {}, M);
+    const MonteCarloResult mc = run_mc(osc, mc_options(48), gaussian_linearisation(osc, white(), lin_options()));
+    const double P = closed_form_power(), P_band = P * (1 - power_above_band(c));
+    INFO("zeta " << zeta << ": P_harvest " << mc.P_harvest.mean << " +- " << mc.P_harvest.half_width << " W, closed form "
+                 << P << " W (" << P_band << " W without the drive above the band); z_rms " << mc.z_rms.mean << " +- "
+                 << mc.z_rms.half_width << " m, closed form " << closed_form_z_rms(c, k) << " m");
+    CHECK(mc.P_harvest.contains(P_band));
+    CHECK(mc.P_harvest.relative() < 0.02);
+    // a PSD convention off by 2 (two-sided read as one-sided, per rad/s as per Hz / 2 pi halved) is refused
+    CHECK(!mc.P_harvest.contains(2 * P));
+    CHECK(!mc.P_harvest.contains(P / 2));
+    CHECK(mc.z_rms.contains(closed_form_z_rms(c, k)));
+    CHECK(mc.P_loss.mean == 0.0);
+    CHECK(mc.realisations == 48);
+  }
+}
+
+TEST_CASE("Monte Carlo: results do not depend on the thread count, and stop at the requested precision") {
+  const double k = M * wn * wn, c = 2 * 0.05 * wn * M;
+  const LinearHarvester osc(m, LinearViscous{c, Power::harvested}, LinearSpring{k}, {}, M);
+  MonteCarloOptions o = mc_options(6);
+  o.duration_s = 30, o.transient_s = 10;
+  o.min_realisations = 3, o.max_realisations = 40, o.batch = 4, o.relative_precision = 0.05;
+  o.scale_tolerances(closed_form_z_rms(c, k), closed_form_z_rms(c, k) * wn, closed_form_power());
+  o.threads = 1;
+  const MonteCarloResult one = monte_carlo(osc, white(), o);
+  o.threads = 2, o.batch = 3;
+  const MonteCarloResult two = monte_carlo(osc, white(), o);
+  CHECK(one.realisations == two.realisations);
+  CHECK(one.P_harvest.mean == two.P_harvest.mean);
+  CHECK(one.z_rms.mean == two.z_rms.mean);
+  CHECK(one.precision_reached);
+  for (const Estimate* e : {&one.P_harvest, &one.z_rms, &one.v_rms}) CHECK(e->relative() <= 0.05);
+  CHECK(one.peak_count > 0);
+  CHECK(one.peak_exceedance.front().exceedance == Approx(1.0).epsilon(1e-3));
+  // a stroke at the largest peak seen is exceeded by no record; one at zero by every record
+  o.stroke_m = 1e-12;
+  CHECK(monte_carlo(osc, white(), o).p_exceed.lower() > 0.5);
+}
+
+TEST_CASE("Gaussian linearisation is exact for the linear oscillator") {
+  const double k = M * wn * wn, c = 2 * 0.05 * wn * M;
+  const LinearHarvester osc(m, LinearViscous{c, Power::harvested}, LinearSpring{k}, {}, M);
+  const LinearisationResult lin = gaussian_linearisation(osc, white(), lin_options());
+  REQUIRE(lin.converged);
+  CHECK(lin.k_eq == Approx(k).epsilon(1e-9));
+  CHECK(lin.c_eq == Approx(c).epsilon(1e-9));
+  // the band's cut is all that separates it from the white-noise closed forms
+  CHECK(lin.P_harvest == Approx(closed_form_power() * (1 - power_above_band(c))).epsilon(2e-4));
+  // below f_min the quasi-static response m^2 G0 f_min / k^2 of the white closed form is missing
+  const double z2_below = m * m * G0 * f_min / (k * k);
+  CHECK(lin.z_rms == Approx(std::sqrt(std::pow(closed_form_z_rms(c, k), 2) - z2_below)).epsilon(2e-4));
+  CHECK(lin.z_mean == Approx(0.0).margin(1e-12));
+}
+
+TEST_CASE("Gaussian linearisation agrees with Monte Carlo for a cubic spring at moderate nonlinearity") {
+  const double k = M * wn * wn, c = 2 * 0.05 * wn * M, k3 = 4e6;   // 3 k3 s_z^2 / k ~ 0.8
+  const DuffingHarvester osc(m, LinearViscous{c, Power::harvested}, Forces(LinearSpring{k}, CubicSpring{k3}), {}, M);
+  const LinearisationResult lin = gaussian_linearisation(osc, white(), lin_options());
+  REQUIRE(lin.converged);
+  const MonteCarloResult mc = run_mc(osc, mc_options(24), lin);
+  // under white noise the exact stationary density is exp(-U(z) / theta), theta = m^2 G0 / (4 c)
+  const double theta = m * m * G0 / (4 * c);
+  double num = 0, den = 0;
+  for (double z = -0.05; z <= 0.05; z += 1e-5) {
+    const double p = std::exp(-(0.5 * k * z * z + 0.25 * k3 * z * z * z * z) / theta);
+    num += z * z * p, den += p;
+  }
+  const double z_rms_exact = std::sqrt(num / den);
+  const LinearisationCheck check = compare(lin, mc, 0.03);
+  INFO("z_rms: Monte Carlo " << mc.z_rms.mean << " +- " << mc.z_rms.half_width << " m, exact density " << z_rms_exact
+                             << " m, linearisation " << lin.z_rms << " m; " << check.disagreements());
+  CHECK(std::abs(mc.z_rms.mean - z_rms_exact) <= mc.z_rms.half_width + 0.005 * z_rms_exact);
+  CHECK(lin.z_rms < 0.9 * closed_form_z_rms(c, k));   // the spring's hardening is felt
+  CHECK(check.agrees);
+  CHECK(std::abs(lin.z_rms - mc.z_rms.mean) < 0.03 * mc.z_rms.mean);
+}
+
+TEST_CASE("Gaussian linearisation's known failures are reported: Coulomb friction at low drive, bistable under weak noise") {
+  const double k = M * wn * wn, c = 2 * 0.05 * wn * M;
+  SECTION("friction that holds the mass much of the time") {
+    // stick limit 0.5 N against a drive of rms m sqrt(G0 (f_max - f_min)) = 0.63 N
+    const FrictionHarvester osc(m, Forces(LinearViscous{c, Power::harvested}, CoulombFriction{0.5}), LinearSpring{k}, {}, M);
+    const LinearisationResult lin = gaussian_linearisation(osc, white(), lin_options());
+    REQUIRE(lin.converged);
+    const MonteCarloResult mc = run_mc(osc, mc_options(16), lin);
+    const LinearisationCheck check = compare(lin, mc, 0.1);
+    INFO("stuck " << mc.stuck_fraction.mean << " of the time; " << check.disagreements());
+    CHECK(mc.stuck_fraction.mean > 0.3);
+    CHECK(!check.agrees);
+    CHECK_THAT(check.disagreements(), Catch::Contains("z_rms_m off by"));
+    CHECK(lin.z_rms < 0.85 * mc.z_rms.mean);
+  }
+  SECTION("friction above the drive's rms force: the linearised mass never slips") {
+    const FrictionHarvester osc(m, Forces(LinearViscous{c, Power::harvested}, CoulombFriction{1.0}), LinearSpring{k}, {}, M);
+    const LinearisationResult lin = gaussian_linearisation(osc, white(), lin_options());
+    CHECK(!lin.converged);
+    CHECK_THAT(lin.message, Catch::Contains("shrinks to zero"));
+  }
+  SECTION("bistable spring whose barrier the noise rarely crosses") {
+    // wells at +-sqrt(-k / k3); barrier k^2 / (4 k3) about ten times theta = m^2 G0 / (4 c)
+    const double k3 = 3e5;
+    const DuffingHarvester osc(m, LinearViscous{c, Power::harvested}, Forces(LinearSpring{-k}, CubicSpring{k3}), {}, M);
+    const LinearisationResult lin = gaussian_linearisation(osc, white(), lin_options());
+    REQUIRE(lin.converged);
+    const MonteCarloResult mc = run_mc(osc, mc_options(16), lin);
+    const LinearisationCheck check = compare(lin, mc, 0.1);
+    INFO(check.disagreements());
+    CHECK(!check.agrees);
+    CHECK(mc.z_rms.mean == Approx(std::sqrt(k / k3)).epsilon(0.05));   // the mass stays in its well
+    CHECK((lin.z_rms - mc.z_rms.mean) / mc.z_rms.mean < -0.3);         // one Gaussian over the barrier
+    // the mean power stays m^2 G0 / (4 M) for any spring with linear damping: both get it
+    CHECK(lin.P_harvest == Approx(mc.P_harvest.mean).epsilon(0.05));
+  }
+}
+
+TEST_CASE("a law with internal states is unsupported by the linearisation; Monte Carlo still takes it") {
+  using DahlHarvester = Oscillator<Forces<LinearViscous, DahlFriction>, LinearSpring, SampledBaseAcceleration>;
+  const double k = M * wn * wn, c = 2 * 0.05 * wn * M;
+  const DahlHarvester osc(m, Forces(LinearViscous{c, Power::harvested}, DahlFriction{0.3}), LinearSpring{k}, {}, M);
+  const LinearisationResult lin = gaussian_linearisation(osc, white(), lin_options());
+  CHECK(!lin.supported);
+  CHECK_THAT(lin.message, Catch::Contains("dahl") && Catch::Contains("internal states"));
+  MonteCarloOptions o = mc_options(2);
+  o.duration_s = 10, o.transient_s = 2;
+  o.scale_tolerances(closed_form_z_rms(c, k), closed_form_z_rms(c, k) * wn, closed_form_power());
+  const MonteCarloResult mc = monte_carlo(osc, white(), o);
+  CHECK(std::isfinite(mc.P_harvest.mean));
+  CHECK(mc.P_harvest.mean > 0);
+  CHECK(mc.P_loss.mean > 0);
+}
