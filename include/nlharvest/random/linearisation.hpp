@@ -159,8 +159,10 @@ LinearisationStep linearisation_step(const Osc& osc, const Psd& psd, const Linea
   const double sz = std::exp(x[0]), sv = std::exp(x[1]), mu = x[2] * sz;
   double f0 = 0;
   for (const LawEquivalent& e : equivalents(osc, mu, sz, sv, q)) s.k += e.k_eq, s.c += e.c_eq, f0 += e.offset;
-  if (!(s.c > 0)) {
-    s.failure = "the equivalent damping c_eq = " + std::to_string(s.c) + " N s/m is not positive: no stationary response";
+  // a damping ratio at rounding level is no damping: quadrature of laws that dissipate nothing
+  if (!(s.c > 1e-9 * std::sqrt(std::abs(s.k) * osc.M))) {
+    s.failure = "the equivalent damping c_eq = " + std::to_string(s.c) +
+                " N s/m is not positive: no stationary response (no law dissipates)";
     return s;
   }
   if (!(s.k > 0)) return s;

@@ -42,19 +42,19 @@ class SpectralRepresentation {
     first_ = std::size_t(std::max(1.0, std::ceil(psd.f_min_hz * period_s - 1e-9)));
     const double last = std::floor(psd.f_max_hz * period_s + 1e-9);
     if (last < double(first_))
-      throw InvalidParameter("psd band " + std::to_string(psd.f_min_hz) + "-" + std::to_string(psd.f_max_hz) +
-                             " Hz holds no line k / T for T = " + std::to_string(period_s) + " s; lengthen the record");
+      throw InvalidParameter("psd band " + detail::psd_text(psd.f_min_hz) + "-" + detail::psd_text(psd.f_max_hz) +
+                             " Hz holds no line k / T for T = " + detail::psd_text(period_s) + " s; lengthen the record");
     const double wanted = std::max(oversampling * last, 2.0 * (last + 1.0));
     if (wanted > double(max_samples))
-      throw InvalidParameter("a realisation of the band up to " + std::to_string(psd.f_max_hz) + " Hz over " +
-                             std::to_string(period_s) + " s needs more than " + std::to_string(max_samples) +
+      throw InvalidParameter("a realisation of the band up to " + detail::psd_text(psd.f_max_hz) + " Hz over " +
+                             detail::psd_text(period_s) + " s needs more than " + std::to_string(max_samples) +
                              " samples; shorten the record, lower f_max or the oversampling");
     n_ = 16;
     while (double(n_) < wanted) n_ *= 2;
     for (std::size_t k = first_; double(k) <= last; ++k) {
       const double G = psd(double(k) * df_);
       if (!std::isfinite(G) || G < 0)
-        throw InvalidParameter("psd at " + std::to_string(double(k) * df_) + " Hz is not a finite density >= 0");
+        throw InvalidParameter("psd at " + detail::psd_text(double(k) * df_) + " Hz is not a finite density >= 0");
       amplitude_.push_back(std::sqrt(2.0 * G * df_));
     }
   }
