@@ -4,8 +4,15 @@
 // failures reported.
 #include <catch2/catch.hpp>
 
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
 #include <cmath>
+#include <cstdlib>
+#include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <string>
 
 #include <nlharvest/random.hpp>
@@ -234,4 +241,65 @@ TEST_CASE("a law with internal states is unsupported by the linearisation; Monte
   CHECK(std::isfinite(mc.P_harvest.mean));
   CHECK(mc.P_harvest.mean > 0);
   CHECK(mc.P_loss.mean > 0);
+}
+
+namespace {
+namespace fs = std::filesystem;
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+struct AppRun {
+  int code;
+  std::string out, err;
+};
+AppRun nlh_random(const std::string& args) {
+  const char* dir = std::getenv("NLH_BIN");
+  const fs::path d = fs::temp_directory_path() / ("nlh_test_random_" + std::to_string(::getpid()));
+  fs::create_directories(d);
+  const std::string cmd = (dir ? std::string(dir) : std::string(NLH_BINARY_DIR) + "/apps") + "/nlh-random " + args +
+                          " --quiet >" + (d / "out").string() + " 2>" + (d / "err").string();
+  const int status = std::system(cmd.c_str());
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, slurp(d / "out"), slurp(d / "err")};
+}
+}  // namespace
+
+TEST_CASE("nlh-random: statistics with units in the columns, the comparison printed, bad input named") {
+  const fs::path out = fs::temp_directory_path() / ("nlh_test_random_out_" + std::to_string(::getpid()));
+  const std::string model = "--mass 1 --stiffness 157.9137 --c1 1.256637 --k3 4e6 ";
+  const AppRun ok = nlh_random(model + "--G0 0.01 --band-hz 0.05,40 --duration 30 --transient 10 --min-realisations 4 "
+                                       "--max-realisations 4 --stroke 0.008 --out " + out.string());
+  REQUIRE(ok.code == 0);
+  CHECK_THAT(ok.out, Catch::Contains("linearisation against monte carlo: agrees"));
+  const std::string csv = slurp(out / "statistics.csv");
+  CHECK_THAT(csv, Catch::StartsWith("method,P_harvest_W,P_harvest_ci95_W,P_loss_W,P_loss_ci95_W,z_rms_m,"));
+  CHECK_THAT(csv, Catch::Contains("\nmc,") && Catch::Contains("\nlinearisation,"));
+  CHECK_THAT(csv, !Catch::Contains("nan") && !Catch::Contains("inf"));
+  CHECK_THAT(slurp(out / "peaks.csv"), Catch::StartsWith("peak_level_m,exceedance_mc,exceedance_rayleigh_linearised\n"));
+  CHECK(fs::file_size(out / "random.png") > 1000);
+
+  const std::string psd = (out / "bad_psd.csv").string();
+  std::ofstream(psd) << "frequency_Hz,PSD\n1,0.01\n5,-3\n";
+  const std::pair<std::string, std::string> bad[] = {
+      {"--G0 0.01", "--G0: needs --band-hz"},
+      {"--G0 -1 --band-hz 1,10", "--G0: must be > 0"},
+      {"--G0 nan --band-hz 1,10", "--G0: must be a finite number"},
+      {"--G0 0.01 --band-hz 10,1", "--band-hz"},
+      {"--psd-file " + psd, "bad_psd.csv:3: column 2"},
+      {"--psd-file " + psd + ".missing", "cannot open"},
+      {"--G0 0.01 --band-hz 1,10 --duration -5", "--duration: must be > 0"},
+      {"--G0 0.01 --band-hz 1,10 --law dahl_friction.fcc=1", "dahl_friction has no parameter 'fcc'"},
+      {"--G0 0.01 --band-hz 0,0.001", "--band-hz / --duration"},
+      {"--G0 0.01 --band-hz 1,10 --law end_stops.kc=1e4", "has no damping"}};
+  for (const auto& [args, message] : bad) {
+    const bool undamped = message == "has no damping";
+    const AppRun r = nlh_random((undamped ? "--mass 1 --stiffness 100 " : model) + args + " --out " + out.string());
+    INFO(args << " -> " << r.err);
+    CHECK(r.code == 2);
+    CHECK_THAT(r.err, Catch::Contains(message));
+    CHECK(std::count(r.err.begin(), r.err.end(), '\n') == 1);
+  }
+  fs::remove_all(out);
 }
