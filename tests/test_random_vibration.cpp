@@ -128,6 +128,23 @@ TEST_CASE("Monte Carlo: linear oscillator under white base acceleration gives m^
   }
 }
 
+TEST_CASE("Monte Carlo and the linearisation agree for the linear oscillator under a Kanai-Tajimi PSD") {
+  const double k = M * wn * wn, c = 2 * 0.05 * wn * M;
+  const LinearHarvester osc(m, LinearViscous{c, Power::harvested}, LinearSpring{k}, {}, M);
+  const Psd kt = kanai_tajimi(G0, 3.0, 0.4, f_min, f_max);
+  const LinearisationResult lin = gaussian_linearisation(osc, kt, lin_options());
+  REQUIRE(lin.converged);
+  MonteCarloOptions o = mc_options(24);
+  o.scale_tolerances(lin.z_rms, lin.v_rms, lin.P_harvest);
+  const MonteCarloResult mc = monte_carlo(osc, kt, o);
+  INFO("P_harvest " << mc.P_harvest.mean << " +- " << mc.P_harvest.half_width << " W against " << lin.P_harvest
+                    << " W; z_rms " << mc.z_rms.mean << " +- " << mc.z_rms.half_width << " m against " << lin.z_rms << " m");
+  CHECK(mc.P_harvest.contains(lin.P_harvest));
+  CHECK(mc.z_rms.contains(lin.z_rms));
+  // the filter's gain at the oscillator's 2 Hz lifts the power above the white level's
+  CHECK(lin.P_harvest > 1.5 * closed_form_power());
+}
+
 TEST_CASE("Monte Carlo: results do not depend on the thread count, and stop at the requested precision") {
   const double k = M * wn * wn, c = 2 * 0.05 * wn * M;
   const LinearHarvester osc(m, LinearViscous{c, Power::harvested}, LinearSpring{k}, {}, M);

@@ -357,6 +357,7 @@ int random_main(int argc, char** argv) {
           std::size_t shown = 0;
           o.on_batch = [&](std::size_t done) { for (; shown < done; ++shown) progress.tick(); };
           mc = monte_carlo(osc, psd, o);
+          if (shown > 0 && shown < o.max_realisations && progress_allowed() && ::isatty(2)) std::fputs("\n", stderr);
         }
         const LinearisationResult* shown_lin = f.method == "mc" ? nullptr : &lin;
         const std::filesystem::path dir(f.out);
