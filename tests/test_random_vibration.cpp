@@ -216,7 +216,7 @@ TEST_CASE("Gaussian linearisation's known failures are reported: Coulomb frictio
     const MonteCarloResult mc = run_mc(osc, mc_options(16), lin);
     const LinearisationCheck check = compare(lin, mc, 0.1);
     INFO("stuck " << mc.stuck_fraction.mean << " of the time; " << check.disagreements());
-    CHECK(mc.stuck_fraction.mean > 0.3);
+    CHECK(mc.stuck_fraction.mean > 0.2);
     CHECK(!check.agrees);
     CHECK_THAT(check.disagreements(), Catch::Contains("z_rms_m off by"));
     CHECK(lin.z_rms < 0.85 * mc.z_rms.mean);

@@ -234,6 +234,11 @@ inline std::string random_summary(const Psd& psd, const SpectralRepresentation& 
                   mc->P_loss.mean, mc->P_loss.half_width, mc->z_rms.mean, mc->z_rms.half_width, mc->v_rms.mean,
                   mc->v_rms.half_width);
     o << buf;
+    if (mc->stuck_fraction.mean > 0) {
+      std::snprintf(buf, sizeof buf, "  stuck %.3g +- %.2g of the record (friction holding the mass)\n",
+                    mc->stuck_fraction.mean, mc->stuck_fraction.half_width);
+      o << buf;
+    }
     if (std::isfinite(stroke)) {
       std::snprintf(buf, sizeof buf, "  P(max |z| over a record > %g m) = %.3g +- %.2g (%zu of %zu records)\n", stroke,
                     mc->p_exceed.mean, mc->p_exceed.half_width, mc->exceedances, mc->realisations);
