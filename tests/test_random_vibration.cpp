@@ -128,6 +128,21 @@ TEST_CASE("Monte Carlo: linear oscillator under white base acceleration gives m^
   }
 }
 
+TEST_CASE("a random force on the mass: a one-sided force PSD G0 [N^2/Hz] gives the mean power G0 / (4 M)") {
+  using ForcedHarvester = Oscillator<LinearViscous, LinearSpring, SampledForce>;
+  const double M2 = 2.0, k = M2 * wn * wn, c = 2 * 0.05 * wn * M2;
+  const ForcedHarvester osc(m, LinearViscous{c, Power::harvested}, LinearSpring{k}, {}, M2);
+  CHECK(random_drive_gain(osc) == 1.0);
+  const LinearisationResult lin = gaussian_linearisation(osc, white(), lin_options());
+  const double P_band = G0 / (4 * M2) * (1 - c / (pi * pi * M2 * f_max));   // less the drive above the band
+  CHECK(lin.P_harvest == Approx(P_band).epsilon(2e-3));
+  MonteCarloOptions o = mc_options(24);
+  o.scale_tolerances(lin.z_rms, lin.v_rms, lin.P_harvest);
+  const MonteCarloResult mc = monte_carlo(osc, white(), o);
+  INFO("P_harvest " << mc.P_harvest.mean << " +- " << mc.P_harvest.half_width << " W against " << P_band << " W");
+  CHECK(mc.P_harvest.contains(P_band));
+}
+
 TEST_CASE("Monte Carlo and the linearisation agree for the linear oscillator under a Kanai-Tajimi PSD") {
   const double k = M * wn * wn, c = 2 * 0.05 * wn * M;
   const LinearHarvester osc(m, LinearViscous{c, Power::harvested}, LinearSpring{k}, {}, M);
