@@ -178,9 +178,13 @@ TEST_CASE("Monte Carlo: results do not depend on the thread count, and stop at t
   for (const Estimate* e : {&one.P_harvest, &one.z_rms, &one.v_rms}) CHECK(e->relative() <= 0.05);
   CHECK(one.peak_count > 0);
   CHECK(one.peak_exceedance.front().exceedance == Approx(1.0).epsilon(1e-3));
-  // a stroke at the largest peak seen is exceeded by no record; one at zero by every record
+  // no record exceeds an infinite stroke; every record exceeds one near zero
+  CHECK(one.p_exceed.fraction == 0.0);
+  CHECK(one.p_exceed.upper < 0.5);
   o.stroke_m = 1e-12;
-  CHECK(monte_carlo(osc, white(), o).p_exceed.lower() > 0.5);
+  const Probability all = monte_carlo(osc, white(), o).p_exceed;
+  CHECK(all.fraction == 1.0);
+  CHECK(all.lower > 0.5);
 }
 
 TEST_CASE("Gaussian linearisation is exact for the linear oscillator") {

@@ -142,26 +142,29 @@ inline std::string cell(double x) {
 
 /// statistics.csv: one row per method, units in the column names; a 95% half width (ci95) for
 /// Monte Carlo's means, empty for the linearisation (and the linearisation's k_eq, c_eq empty for
-/// Monte Carlo); the stroke exceedance only when a stroke was given.
+/// Monte Carlo); the stroke exceedance only when a stroke was given; `converged` is the
+/// linearisation's convergence, or that Monte Carlo reached the requested precision.
 inline std::string statistics_csv(const MonteCarloResult* mc, const LinearisationResult* lin, bool stroke) {
   std::ostringstream out;
   out << "method,P_harvest_W,P_harvest_ci95_W,P_loss_W,P_loss_ci95_W,z_rms_m,z_rms_ci95_m,v_rms_m_s,v_rms_ci95_m_s,"
-         "z_mean_m,z_max_mean_m,z_max_ci95_m,p_exceed_stroke,p_exceed_ci95,stuck_fraction,realisations,"
-         "k_eq_N_m,c_eq_N_s_m,converged\n";
+         "z_mean_m,z_max_mean_m,z_max_ci95_m,p_exceed_stroke,p_exceed_ci95_low,p_exceed_ci95_high,stuck_fraction,"
+         "realisations,k_eq_N_m,c_eq_N_s_m,converged\n";
   const double nan = std::numeric_limits<double>::quiet_NaN();
   if (mc) {
-    const std::vector<double> v = {mc->P_harvest.mean, mc->P_harvest.half_width, mc->P_loss.mean, mc->P_loss.half_width,
-                                   mc->z_rms.mean, mc->z_rms.half_width, mc->v_rms.mean, mc->v_rms.half_width,
-                                   mc->z_mean.mean, mc->z_max.mean, mc->z_max.half_width, stroke ? mc->p_exceed.mean : nan,
-                                   stroke ? mc->p_exceed.half_width : nan, mc->stuck_fraction.mean, double(mc->realisations), nan, nan,
-                                   double(mc->precision_reached)};
+    const std::vector<double> v = {mc->P_harvest.mean, mc->P_harvest.half_width, mc->P_loss.mean,
+                                   mc->P_loss.half_width, mc->z_rms.mean, mc->z_rms.half_width,
+                                   mc->v_rms.mean, mc->v_rms.half_width, mc->z_mean.mean,
+                                   mc->z_max.mean, mc->z_max.half_width,
+                                   stroke ? mc->p_exceed.fraction : nan, stroke ? mc->p_exceed.lower : nan,
+                                   stroke ? mc->p_exceed.upper : nan, mc->stuck_fraction.mean,
+                                   double(mc->realisations), nan, nan, double(mc->precision_reached)};
     out << "mc";
     for (double x : v) out << "," << cell(x);
     out << "\n";
   }
   if (lin && lin->supported && lin->converged) {
     const std::vector<double> v = {lin->P_harvest, nan, lin->P_loss, nan, lin->z_rms, nan, lin->v_rms, nan, lin->z_mean,
-                                   nan, nan, nan, nan, nan, nan, lin->k_eq, lin->c_eq, 1.0};
+                                   nan, nan, nan, nan, nan, nan, nan, lin->k_eq, lin->c_eq, 1.0};
     out << "linearisation";
     for (double x : v) out << "," << cell(x);
     out << "\n";
@@ -240,8 +243,10 @@ inline std::string random_summary(const Psd& psd, const SpectralRepresentation& 
       o << buf;
     }
     if (std::isfinite(stroke)) {
-      std::snprintf(buf, sizeof buf, "  P(max |z| over a record > %g m) = %.3g +- %.2g (%zu of %zu records)\n", stroke,
-                    mc->p_exceed.mean, mc->p_exceed.half_width, mc->exceedances, mc->realisations);
+      std::snprintf(buf, sizeof buf,
+                    "  P(max |z| over a record > %g m) = %.3g, 95%% interval %.3g-%.3g (%zu of %zu records)\n",
+                    stroke, mc->p_exceed.fraction, mc->p_exceed.lower, mc->p_exceed.upper, mc->p_exceed.hits,
+                    mc->realisations);
       o << buf;
     }
   }
@@ -367,7 +372,8 @@ int random_main(int argc, char** argv) {
         const LinearisationResult* shown_lin = f.method == "mc" ? nullptr : &lin;
         const std::filesystem::path dir(f.out);
         ensure_directory(dir);
-        write_file_atomically(dir / "statistics.csv", statistics_csv(mc ? &*mc : nullptr, shown_lin, std::isfinite(f.mc.stroke_m)));
+        const bool stroke = std::isfinite(f.mc.stroke_m);
+        write_file_atomically(dir / "statistics.csv", statistics_csv(mc ? &*mc : nullptr, shown_lin, stroke));
         if (mc) write_file_atomically(dir / "peaks.csv", peaks_csv(*mc, shown_lin));
         plot_random(dir / "random.png", drive, mc ? &*mc : nullptr, shown_lin);
         std::cout << random_summary(psd, drive, mc ? &*mc : nullptr, shown_lin, f.margin, f.mc.stroke_m)

@@ -58,15 +58,21 @@ inline Estimate root_of(const Estimate& mean_square) {
   return e;
 }
 
-/// A probability: `hits` of `n`, the Wilson interval's centre and half width.
-inline Estimate probability_estimate(std::size_t hits, std::size_t n) {
-  Estimate e;
-  e.n = n;
+/// A probability estimated as hits / n, with Wilson's 95% score interval [lower, upper].
+struct Probability {
+  double fraction = 0, lower = 0, upper = 1;
+  std::size_t hits = 0, n = 0;
+};
+
+inline Probability probability_estimate(std::size_t hits, std::size_t n) {
+  Probability e;
+  e.hits = hits, e.n = n;
   if (n == 0) return e;
   const double z = 1.959964, p = double(hits) / double(n), N = double(n);
-  const double d = 1.0 + z * z / N;
-  e.mean = (p + z * z / (2 * N)) / d;
-  e.half_width = z * std::sqrt(p * (1 - p) / N + z * z / (4 * N * N)) / d;
+  const double d = 1.0 + z * z / N, centre = (p + z * z / (2 * N)) / d;
+  const double half = z * std::sqrt(p * (1 - p) / N + z * z / (4 * N * N)) / d;
+  e.fraction = p;
+  e.lower = std::max(0.0, centre - half), e.upper = std::min(1.0, centre + half);
   return e;
 }
 

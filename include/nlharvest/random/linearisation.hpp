@@ -7,10 +7,11 @@
 // (sgn: its jump counts at v = 0), found by Gauss-Hermite quadrature over (z~, v). The laws'
 // sums give the linear oscillator M z'' + c_eq z' + k_eq z = -m a(t) + const, whose spectral
 // response over the PSD gives s_z, s_v; the mean follows from the static balance E[f] = 0.
-// This is solved for self-consistency (iterated in log s, by Newton where that does not contract). E[f v] is each law's mean power, so
-// harvested and lost power follow by the laws' roles. Every law is visited generically (its
-// exact_force); a law with internal states (friction with memory) is not a function of (z, z')
-// and is reported unsupported (Monte Carlo takes it).
+// This is solved for self-consistency (iterated in log s, by Newton where that does not
+// contract). E[f v] is each law's mean power, so harvested and lost power follow by the laws'
+// roles. Every law is visited generically (its exact_force); a law with internal states
+// (friction with memory) is not a function of (z, z') and is reported unsupported (Monte Carlo
+// takes it).
 //
 // Exact for linear laws. It is known to fail where the response is far from Gaussian: Coulomb
 // friction at a drive too weak to break the mass free most of the time (it sticks; the
@@ -167,7 +168,8 @@ LinearisationStep linearisation_step(const Osc& osc, const Psd& psd, const Linea
   }
   if (!(s.k > 0)) return s;
   const double gain = random_drive_gain(osc);
-  const LinearResponse r = linear_response(s.k, s.c, osc.M, gain, psd, response_grid(psd, o.period_s, s.c, osc.M, o.bandwidth_points));
+  const SpectralGrid grid = response_grid(psd, o.period_s, s.c, osc.M, o.bandwidth_points);
+  const LinearResponse r = linear_response(s.k, s.c, osc.M, gain, psd, grid);
   s.G = {0.5 * std::log(r.z2) - x[0], 0.5 * std::log(r.v2) - x[1], -f0 / s.k / sz};
   s.ok = std::isfinite(s.G[0]) && std::isfinite(s.G[1]) && std::isfinite(s.G[2]);
   return s;

@@ -94,8 +94,7 @@ struct MonteCarloResult {
   Estimate z_mean;              // m
   Estimate z_max;               // m, mean over realisations of max |z| over the record
   Estimate stuck_fraction;      // share of the record the mass spends stuck (exact stick-slip friction)
-  Estimate p_exceed;            // P(max |z| over a record > stroke_m), Wilson interval
-  std::size_t exceedances = 0;  // records whose max |z| exceeded stroke_m
+  Probability p_exceed;         // P(max |z| over a record > stroke_m), with Wilson's interval
   std::size_t realisations = 0;
   bool precision_reached = false;
   std::size_t peak_count = 0;
@@ -182,9 +181,9 @@ inline void summarise(const std::vector<RealisationStats>& runs, std::size_t n, 
   out.z_mean = estimate_of(runs, n, [](const RealisationStats& r) { return r.z_mean; });
   out.z_max = estimate_of(runs, n, [](const RealisationStats& r) { return r.z_max; });
   out.stuck_fraction = estimate_of(runs, n, [](const RealisationStats& r) { return r.stuck_fraction; });
-  out.exceedances = std::size_t(std::count_if(runs.begin(), runs.begin() + long(n),
-                                              [&](const RealisationStats& r) { return r.z_max > stroke; }));
-  out.p_exceed = probability_estimate(out.exceedances, n);
+  const auto hits = std::count_if(runs.begin(), runs.begin() + long(n),
+                                  [&](const RealisationStats& r) { return r.z_max > stroke; });
+  out.p_exceed = probability_estimate(std::size_t(hits), n);
 }
 
 inline bool precise(const MonteCarloResult& r, double rel) {
@@ -221,7 +220,8 @@ MonteCarloResult monte_carlo(const Osc& model, const Psd& psd, const MonteCarloO
   while (runs.size() < o.max_realisations && !out.precision_reached) {
     const std::size_t first = runs.size(), count = std::min(o.batch, o.max_realisations - first);
     runs.resize(first + count);
-    parallel_for(count, o.threads, [&](std::size_t j) { runs[first + j] = detail::run_realisation(model, drive, o, first + j); });
+    parallel_for(count, o.threads,
+                 [&](std::size_t j) { runs[first + j] = detail::run_realisation(model, drive, o, first + j); });
     for (std::size_t n = checked + 1; n <= runs.size() && !out.precision_reached; ++n) {
       detail::summarise(runs, n, o.stroke_m, out);
       out.precision_reached = detail::precise(out, o.relative_precision);
