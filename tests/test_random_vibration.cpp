@@ -203,7 +203,7 @@ TEST_CASE("Gaussian linearisation is exact for the linear oscillator") {
 }
 
 TEST_CASE("Gaussian linearisation agrees with Monte Carlo for a cubic spring at moderate nonlinearity") {
-  const double k = M * wn * wn, c = 2 * 0.05 * wn * M, k3 = 4e6;   // 3 k3 s_z^2 / k ~ 0.8
+  const double k = M * wn * wn, c = 2 * 0.05 * wn * M, k3 = 4e6;   // 3 k3 s_z^2 comparable to k
   const DuffingHarvester osc(m, LinearViscous{c, Power::harvested}, Forces(LinearSpring{k}, CubicSpring{k3}), {}, M);
   const LinearisationResult lin = gaussian_linearisation(osc, white(), lin_options());
   REQUIRE(lin.converged);
@@ -228,7 +228,7 @@ TEST_CASE("Gaussian linearisation agrees with Monte Carlo for a cubic spring at 
 TEST_CASE("Gaussian linearisation's known failures are reported: Coulomb friction at low drive, bistable under weak noise") {
   const double k = M * wn * wn, c = 2 * 0.05 * wn * M;
   SECTION("friction that holds the mass much of the time") {
-    // stick limit 0.5 N against a drive of rms m sqrt(G0 (f_max - f_min)) = 0.63 N
+    // a stick limit near the drive's rms force m sqrt(G0 (f_max - f_min))
     const FrictionHarvester osc(m, Forces(LinearViscous{c, Power::harvested}, CoulombFriction{0.5}), LinearSpring{k}, {}, M);
     const LinearisationResult lin = gaussian_linearisation(osc, white(), lin_options());
     REQUIRE(lin.converged);

@@ -4,7 +4,9 @@
 // allowed, the half width the sampling error of the reference.
 #pragma once
 #include <cmath>
+#include <cstdio>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "linearisation.hpp"

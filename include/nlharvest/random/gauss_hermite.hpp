@@ -6,6 +6,7 @@
 #pragma once
 #include <Eigen/Dense>
 
+#include <cmath>
 #include <vector>
 
 #include "../force_law.hpp"

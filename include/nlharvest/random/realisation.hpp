@@ -16,6 +16,7 @@
 // is the same whatever the thread count, the order realisations are made in, or the
 // standard library.
 #pragma once
+#include <algorithm>
 #include <cmath>
 #include <complex>
 #include <cstdint>
