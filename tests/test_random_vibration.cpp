@@ -17,6 +17,8 @@
 
 #include <nlharvest/random.hpp>
 
+#include "nlh_app/random_app.hpp"
+
 using namespace nlh;
 
 namespace {
@@ -338,4 +340,38 @@ TEST_CASE("nlh-random: statistics with units in the columns, the comparison prin
     CHECK(std::count(r.err.begin(), r.err.end(), '\n') == 1);
   }
   fs::remove_all(out);
+}
+
+namespace demo {
+/// A law the library does not know, as a user would add it: a harvesting viscous damper.
+struct Damper {
+  static constexpr std::string_view name = "demo_damper";
+  double c = 0.0;  // N s/m
+  Power power = Power::harvested;
+  template <class V> void parameters(V&& visit) { visit("c", c, Bound::nonnegative); }
+  double force(double, double v) const { return c * v; }
+  double dforce_dz(double, double) const { return 0.0; }
+  double dforce_dv(double, double) const { return c; }
+  Describing describing(double, double) const { return {0.0, c, 0.0}; }
+};
+}  // namespace demo
+
+TEST_CASE("a law added to the list reaches the random layer by name: --law, linearisation, Monte Carlo") {
+  using Laws = append_t<AllLaws, demo::Damper>;
+  const double k = M * wn * wn, c = 2 * 0.05 * wn * M;
+  nlh::app::ModelFlags f;
+  f.mass = m;
+  f.stiffness = k;
+  f.laws = {"demo_damper.c=" + std::to_string(c)};
+  const auto osc = nlh::app::make_random_oscillator<Laws>(f);
+  const LinearisationResult lin = gaussian_linearisation(osc, white(), lin_options());
+  REQUIRE(lin.converged);
+  CHECK(lin.c_eq == Approx(c).epsilon(1e-6));
+  CHECK(lin.P_harvest == Approx(closed_form_power() * (1 - power_above_band(c))).epsilon(1e-3));
+  MonteCarloOptions o = mc_options(4);
+  o.duration_s = 30, o.transient_s = 10;
+  nlh::app::scale_monte_carlo(o, osc, white(), lin);
+  const MonteCarloResult mc = monte_carlo(osc, white(), o);
+  CHECK(mc.P_harvest.mean == Approx(closed_form_power()).epsilon(0.1));
+  CHECK(mc.P_loss.mean == 0.0);
 }
