@@ -295,7 +295,9 @@ inline void add_random_flags(CLI::App& app, RandomFlags& f) {
                  "Monte Carlo stops once every non-zero mean's 95% half width is below this share of it");
   app.add_option("--stroke", f.mc.stroke_m, "stroke limit [m]: the probability that max |z| over a record exceeds it");
   app.add_option("--seed", f.mc.seed, "realisation i uses the phases of (seed, i): any thread count gives the same result");
-  app.add_option("--oversampling", f.mc.oversampling, "drive samples per period of the PSD's top frequency, at least");
+  app.add_option("--oversampling", f.mc.oversampling,
+                 "drive samples per period of the PSD's top frequency, at least (the drive is linear between "
+                 "samples, which lowers its density near the top by sinc^2(f / sample rate))");
   app.add_option("--rtol", f.mc.integration.rtol, "time integration relative tolerance");
   app.add_option("--threads", f.mc.threads, "worker threads (default: all cores)");
   app.add_option("--margin", f.margin, "relative difference allowed to the linearisation beyond the Monte Carlo interval");

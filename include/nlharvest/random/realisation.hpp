@@ -9,7 +9,9 @@
 // grid of N = 2^p samples per period (at least `oversampling` per period of the highest
 // line) and handed to the integrator as a sampled drive (SampledBaseAcceleration or
 // SampledForce of excitation.hpp, linear between samples, Dormand-Prince steps ending on
-// them), so the existing integrator takes it unchanged.
+// them), so the existing integrator takes it unchanged. Linear interpolation filters the
+// drive by sinc^2(f / fs), fs the sample rate: the density sags towards the band's top, so a
+// response that lives there wants a higher oversampling.
 //
 // Realisation i of seed s draws its phases from its own generator (seed_seq {s, i}), and
 // the phases come from the raw 64-bit output (no library distribution), so a realisation
