@@ -28,7 +28,7 @@ stage_done consumer
 # The API reference from the headers' doc comments; a doc warning fails the run.
 cmake --build build --target doc
 stage_done doc
-# Robustness stages (issue 7): the tests and apps under ASan + UBSan, then bounded
+# Robustness stages: the tests and apps under ASan + UBSan, then bounded
 # libFuzzer runs (clang 14, installed by fuzz.sh). NLH_SANITIZE=0 / NLH_FUZZ=0 skip them.
 # The sanitized stage covers the core, records, HB, paper, sweeps, bad input and numerical
 # failure with every app; the slow identification and rig-fit tests run unsanitized above
