@@ -353,20 +353,30 @@ inline void set_controller(DataSet& d, const DataSetOptions& o) {
   d.closed_loop = d.controller.known();
 }
 
-/// Record i's excitation is its sensor's noise: its spread is within 3 times the noise estimated
-/// from its spectrum or, for a base drive, below 1% of the response's acceleration. Simulated with
-/// it, a model would answer noise the true system never felt.
+/// Record i's excitation is its sensor's noise: its spread is within 3 times the noise read from
+/// its spectrum, and a linear combination of the filtered motion (z'', z', z and a constant)
+/// explains under a tenth of its variance. Either alone misleads: a white drive and white noise
+/// look alike in the spectrum, and while friction holds the mass a clear drive moves nothing.
 inline bool drive_within_noise(const DataSet& d, std::size_t i) {
-  const Record& r = d.records[i];
   const PreparedRecord& p = d.prepared[i];
-  double mean = 0, spread = 0, accel = 0;
-  for (double x : r.excitation) mean += x;
-  mean /= double(r.excitation.size());
-  for (double x : r.excitation) spread += (x - mean) * (x - mean);
-  for (double x : p.a) accel += x * x;
-  spread = std::sqrt(spread / double(r.excitation.size()));
-  accel = std::sqrt(accel / double(std::max<std::size_t>(1, p.a.size())));
-  return spread <= 3 * p.noise_excitation || (d.drive == Drive::base_acceleration && spread < 0.01 * accel);
+  const std::size_t lo = p.edge, hi = p.z.size() > p.edge ? p.z.size() - p.edge : 0;
+  if (hi <= lo + 8) return false;
+  double mean = 0, spread = 0;
+  for (std::size_t k = lo; k < hi; ++k) mean += d.records[i].excitation[k];
+  mean /= double(hi - lo);
+  for (std::size_t k = lo; k < hi; ++k) spread += std::pow(d.records[i].excitation[k] - mean, 2);
+  if (!(std::sqrt(spread / double(hi - lo)) <= 3 * p.noise_excitation)) return false;
+  Eigen::MatrixXd A(Eigen::Index(hi - lo), 4);
+  Eigen::VectorXd b(Eigen::Index(hi - lo));
+  for (std::size_t k = lo; k < hi; ++k) {
+    A.row(Eigen::Index(k - lo)) << p.a[k], p.v[k], p.z[k], 1.0;
+    b[Eigen::Index(k - lo)] = p.excitation[k];
+  }
+  const Eigen::VectorXd centred = b.array() - b.mean();
+  if (!(centred.squaredNorm() > 0)) return true;   // a constant: no drive at all
+  const Eigen::VectorXd x = A.colPivHouseholderQr().solve(b);
+  const double unexplained = (A * x - b).squaredNorm() / centred.squaredNorm();
+  return unexplained > 0.9;
 }
 
 /// What drives each record in simulation.

@@ -123,8 +123,10 @@ inline std::uint64_t fingerprint(const EquationErrorData& data) {
 
 }  // namespace detail
 
-/// Drive force at sample i of record r: -m a_base (base-driven) or the force (force-driven), filtered.
+/// Drive force at sample i of record r: -m a_base (base-driven) or the force (force-driven), filtered;
+/// 0 for a record simulated undriven (its excitation is its sensor's noise).
 inline double drive_force(const DataSet& d, std::size_t r, std::size_t i) {
+  if (r < d.drive_of.size() && d.drive_of[r].kind == RecordDrive::none) return 0.0;
   const double e = d.prepared[r].excitation[i];
   return d.drive == Drive::base_acceleration ? -d.m * e : e;
 }
@@ -145,7 +147,8 @@ inline std::size_t track_of(const DataSet& d, std::size_t r, std::size_t end, st
 }
 }  // namespace detail
 
-/// Each record weighs equally: its residual is divided by the rms of its drive force.
+/// Each record weighs equally: its residual is divided by the rms of its drive force (of its
+/// inertial force m z'' when it is undriven).
 /// Samples whose filtered speed is within 3 noise standard deviations of zero are
 /// left out: there the mass may be stuck, and a set-valued friction force is then
 /// whatever holds it, not what its law gives while sliding.
@@ -161,7 +164,9 @@ inline EquationErrorData equation_error_data(const DataSet& d, const std::vector
     if (hi <= lo) continue;
     double rms = 0;
     std::size_t count = 0;
-    for (std::size_t i = lo; i < hi; i += stride) rms += std::pow(drive_force(d, s.record, i), 2), ++count;
+    const bool undriven = s.record < d.drive_of.size() && d.drive_of[s.record].kind == RecordDrive::none;
+    for (std::size_t i = lo; i < hi; i += stride)
+      rms += std::pow(undriven ? d.m * p.a[i] : drive_force(d, s.record, i), 2), ++count;
     rms = std::sqrt(rms / double(std::max<std::size_t>(count, 1)));
     const double w = rms > 0 ? 1.0 / (rms * std::sqrt(double(count))) : 0.0;
     const std::size_t track = detail::track_of(d, s.record, hi, out.tracks);

@@ -307,7 +307,8 @@ class IdentificationLoop {
     if (!d_.undriven()) return;
     pinned_.push_back(0);   // M
     out_.notes.push_back("M held at " + detail::num_text(d_.m) + " kg: no record is driven beyond its noise, and a "
-                         "free motion fixes only the forces' ratios to the mass");
+                         "free motion fixes only the forces' ratios to the mass (every force parameter is per " +
+                         detail::num_text(d_.m) + " kg of moving mass; give the mass with --mass-kg)");
   }
 
   /// Rounds from `round` on (at most max_effects of them); true if one kept a trial.
@@ -668,6 +669,7 @@ class IdentificationLoop {
     std::string laws;
     for (std::size_t i = 0; i < Model::law_count; ++i)
       if (m.active(i) && std::find(start_.begin(), start_.end(), i) == start_.end()) laws += (laws.empty() ? "" : ", ") + law_name(i);
+    if (laws.empty()) return;   // a proposal that kept only start laws: a start like the others
     out_.notes.push_back("the start model has " + laws + " beyond the start laws: no linear start explained half of "
                          "the output variance, and of the nonlinear starts the equation error proposed this one did "
                          "best by output error");

@@ -33,22 +33,22 @@ struct ProposedStart {
 
 namespace detail {
 /// `base` with `laws` switched on (each in place of the laws it generalises), fitted by equation
-/// error with every active law's shape parameters started from the data-scaled grid.
+/// error with the new laws' shape parameters started from the data-scaled grid. A new law's
+/// amplitudes collinear with a law already on (base or earlier in `laws`) are held, so of a
+/// collinear pair the first carries the force.
 template <class Model>
 ProposedStart<Model> equation_error_proposal(const Model& base, const std::vector<std::size_t>& laws, const DataSet& d,
                                              const EquationErrorData& ee, const std::vector<std::size_t>& pinned) {
   Model m = base;
   std::string name;
+  std::vector<std::size_t> held = pinned, shapes;
   for (std::size_t law : laws) {
     m.set_active(law, true);
     for (const std::string& r : Model::replaces(law))
       if (Model::law_index(r) >= 0) m.set_active(std::size_t(Model::law_index(r)), false);
-    name += (name.empty() ? "" : " + ") + Model::law_names()[law];
-  }
-  std::vector<std::size_t> held = pinned, shapes;
-  for (std::size_t law : laws) {
     for (std::size_t j : collinear_parameters(m, ee, law)) held.push_back(j);
     for (std::size_t j : shape_parameters(m, law)) shapes.push_back(j);
+    name += (name.empty() ? "" : " + ") + Model::law_names()[law];
   }
   const EquationErrorFit f = fit_equation_error(m, d, ee, held, shapes);
   return {"equation error with " + name, m, f.cost};

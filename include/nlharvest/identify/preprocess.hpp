@@ -628,15 +628,18 @@ inline StartPolynomial start_polynomial(const std::vector<double>& t, const std:
 /// through the raw z. The zero-phase filter cannot give it: its odd reflection at the ends zeroes
 /// the curvature there, so a record released from a displacement (a free decay, a record cut from
 /// a longer one) would start its simulation with the velocity of a later instant. The window spans
-/// 0.5 rad of the highest frequency standing above the noise (`band_hz`), where the cubic's
-/// truncation error stays small; at least 7 samples, against the noise.
+/// half a radian of the highest frequency standing above the noise (`band_hz`), where the cubic's
+/// truncation error stays small, and no fewer samples than a cubic needs against the noise. A
+/// slope within three of its standard deviations (under the z noise `noise_sd`) of zero is zero:
+/// a record that starts at rest does not get a free transient from its first samples' noise.
 inline std::array<double, 2> start_state(const std::vector<double>& t, const std::vector<double>& z, double band_hz,
-                                         double cutoff_hz, double fs) {
-  if (z.size() < 7) return {z.front(), (z[1] - z[0]) / (t[1] - t[0])};
+                                         double cutoff_hz, double noise_sd, double fs) {
+  if (z.size() < 7) return {z.front(), 0.0};
   const double span_s = band_hz > 0 ? 0.5 / (2 * pi * band_hz) : 1 / (2 * cutoff_hz);
   const std::size_t w = std::min(z.size(), std::max<std::size_t>(7, std::size_t(std::ceil(span_s * fs)) + 1));
   const StartPolynomial c = start_polynomial(t, z, w, 3);
-  return {c.z, c.v};
+  const bool moving = std::abs(c.v) > 3 * noise_sd * c.slope_weights.norm();
+  return {c.z, moving ? c.v : 0.0};
 }
 }  // namespace detail
 
@@ -667,7 +670,7 @@ inline PreparedRecord preprocess(const Record& r, const PreprocessOptions& o = {
   p.excitation = zero_phase_lowpass(r.excitation, p.cutoff_hz, p.fs);
   p.drive = zero_phase_lowpass(r.excitation, p.drive_cutoff_hz, p.fs);
   detail::differentiate(r.t, p.z, p.v, p.a);
-  const auto start = detail::start_state(r.t, r.z, p.band_hz, p.cutoff_hz, p.fs);
+  const auto start = detail::start_state(r.t, r.z, p.band_hz, p.cutoff_hz, p.noise_z, p.fs);
   p.z_start = start[0];
   p.v_start = start[1];
   p.noise_v = p.noise_z * detail::derivative_noise_gain(n, p.cutoff_hz, p.fs, p.dt);
