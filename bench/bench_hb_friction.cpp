@@ -1,5 +1,5 @@
 // Harmonic convergence of multi-harmonic HB with friction against exact
-// stick-slip time integration, in the stick-slip band of issue 13 (Lin +
+// stick-slip time integration, in a stick-slip band (Lin +
 // Coulomb: m 1, k 4 pi^2, c1 1.343 harvested, fs 1; Omega = 1, Y 0.026..0.040
 // in 15 points, and Y = 0.246, Omega 0.36..0.70 in 18 points), with the CPU time
 // per HB point (solve from the first-harmonic start, stability included).

@@ -2,7 +2,7 @@
 # Compile time and peak memory of one small user file (tests/consumer/main.cpp, the
 # README example) with each umbrella header included, at -O2, one compiler at a time.
 #   bench/compile_time.sh [OUT_CSV]      (default: stdout)
-# Target (issue 15): under 3 s through the light header nlharvest/simulate.hpp.
+# Target: under 3 s through the light header nlharvest/simulate.hpp.
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cxx=${CXX:-g++}

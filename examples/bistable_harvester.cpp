@@ -13,7 +13,7 @@
 namespace {
 using namespace nlh;
 
-// m 1 kg, k -10 N/m, k3 10 N/m^3 (wells at +-1 m), c1 0.5 N s/m harvested, Coulomb 0.2 N lost (issue 12)
+// m 1 kg, k -10 N/m, k3 10 N/m^3 (wells at +-1 m), c1 0.5 N s/m harvested, Coulomb 0.2 N lost
 Oscillator<Forces<LinearViscous, CoulombFriction>, Forces<LinearSpring, CubicSpring>> harvester(double Y, double w) {
   return {1.0, Forces(LinearViscous{0.5}, CoulombFriction{0.2}), Forces(LinearSpring{-10.0}, CubicSpring{10.0}),
           HarmonicBase{Y, w, 0.0}};
@@ -48,6 +48,6 @@ int main() {
   check(std::abs(left.z_mean + right.z_mean) < 1e-6 && std::abs(left.Z - right.Z) < 1e-6 * right.Z,
         "the left-well orbit mirrors the right-well one");
   check(std::abs(snap.z_mean) < 1e-6 && snap.Z > well, "a strong drive snaps through the saddle, centred on it");
-  check(std::abs(snap.Z - 2.072) < 5e-4, "the cross-well orbit of issue 12: Z = 2.072 m");
+  check(std::abs(snap.Z - 2.072) < 5e-4, "the cross-well orbit: Z = 2.072 m");
   return failures == 0 ? 0 : 1;
 }

@@ -199,7 +199,7 @@ std::vector<std::size_t> rows_where(const nlh::Table& t, const std::string& name
 }
 }  // namespace
 
-TEST_CASE("nlh-sweep: the bistable harvester of issue 12 by exact time integration, Z = 2.072 m, stable") {
+TEST_CASE("nlh-sweep: the bistable harvester by exact time integration, Z = 2.072 m, stable") {
   const Run r = run("nlh-sweep", "--mass 1 --stiffness -10 --k3 10 --c1 0.5 --fs 0.2 --Y 0.5 "
                                  "--frequency-hz 0.636619772:0.636619772:1 --method time:exact");
   INFO(r.err);
@@ -379,7 +379,7 @@ TEST_CASE("nlh-sweep HB of a bistable harvester: intra-well and cross-well orbit
     WARN("bistable, Y = 0.05 m: intra-well HB Z = " << Z[2] << " m about " << z_mean[2] << " m, time " << right.Z
                                                     << " m about " << right.z_mean << " m");
   }
-  SECTION("a strong drive: the stable cross-well orbit and the saddle orbit of issue 12") {
+  SECTION("a strong drive: the stable cross-well orbit and the saddle orbit") {
     const Run r = run("nlh-sweep", bistable + "--Y 0.5 " + at_4_rad_s);
     INFO(r.err);
     REQUIRE(r.code == 0);

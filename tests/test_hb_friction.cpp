@@ -27,7 +27,7 @@ SteadyStateOptions accurate() {
   o.settle_tol = 1e-10;
   return o;
 }
-// Lin + Coulomb of issue 13 (m 1, k 4 pi^2, c1 1.343 harvested, fs 1)
+// Lin + Coulomb (m 1, k 4 pi^2, c1 1.343 harvested, fs 1)
 auto lin_coulomb(double Omega, double Y) {
   return Oscillator(m1, Forces(LinearViscous{c1, Power::harvested}, CoulombFriction{fs}), LinearSpring{k1},
                     HarmonicBase{Y, Omega * wn, 0.0});
@@ -62,7 +62,7 @@ namespace {
 struct BandPoint {
   double Omega, Y;
 };
-// stick-slip points of the two ranges of issue 13 (Omega = 1, Y 0.026..0.040; Y = 0.246, Omega 0.36..0.7),
+// stick-slip points of two ranges (Omega = 1, Y 0.026..0.040; Y = 0.246, Omega 0.36..0.7),
 // from just above the threshold (Y 0.026 m: stuck 78 % of the period) to almost continuous sliding
 const std::vector<BandPoint> band = {{1.0, 0.026}, {1.0, 0.030}, {1.0, 0.034}, {1.0, 0.038},
                                      {0.36, 0.246}, {0.44, 0.246}, {0.54, 0.246}};
@@ -102,7 +102,7 @@ TEST_CASE("exact-friction HB converges to exact stick-slip time integration in t
   const Errors dl15 = worst_errors(15, HbFriction::dynamic_lagrangian, exact, table);
   WARN(table.str() << "worst (Z, P): tanh H 15 " << tanh15.Z << ", " << tanh15.P << "; exact H 5 " << dl5.Z << ", "
                    << dl5.P << "; exact H 15 " << dl15.Z << ", " << dl15.P);
-  // the targets of issue 13 (bench_hb_friction: 0.42 % and 0.30 % over all 23 stick-slip points)
+  // the targets (bench_hb_friction: 0.42 % and 0.30 % over all 23 stick-slip points)
   CHECK(dl15.Z < 0.01);
   CHECK(dl15.P < 0.02);
   CHECK(dl15.Z < dl5.Z);  // the harmonics converge

@@ -200,7 +200,7 @@ TEST_CASE("Floquet multipliers of a linear oscillator equal exp((-zeta wn +- i w
 }
 
 TEST_CASE("bistable harvester: steady_state returns the stable cross-well orbit, not the saddle orbit") {
-  // m 1 kg, k -10 N/m, k3 10 N/m^3, c1 0.5 N s/m, Coulomb 0.2 N, w 4 rad/s, Y 0.5 m (issue 12).
+  // m 1 kg, k -10 N/m, k3 10 N/m^3, c1 0.5 N s/m, Coulomb 0.2 N, w 4 rad/s, Y 0.5 m.
   const Oscillator osc(1.0, Forces(LinearViscous{0.5}, CoulombFriction{0.2}), Forces(LinearSpring{-10}, CubicSpring{10}),
                        HarmonicBase{0.5, 4.0, 0.0});
   SteadyStateOptions o;
