@@ -206,12 +206,14 @@ class IdentificationLoop {
   Identification<Model> run() {
     out_.rule = rule();
     FittedModel<Model> current = fit_start();
-    out_.before = current;
-    out_.diagnosis_before = diagnose(current.model, d_, current.evaluation, nullptr, o_.output_error.threads);
+    // a nonlinear start already holds effects: "before" is the best linear start, so the report
+    // compares the model with and without them
+    out_.before = linear_start_ ? *linear_start_ : current;
+    out_.diagnosis_before = diagnose(out_.before.model, d_, out_.before.evaluation, nullptr, o_.output_error.threads);
     // the residual's shape is read before any candidate is fitted: the user sees what is proposed
-    out_.surface_before = residual_surface(current.model, d_, ee_);
+    out_.surface_before = residual_surface(out_.before.model, d_, ee_);
     say("start model residual surface: " + describe(out_.surface_before));
-    gate_memory_laws(out_.surface_before);
+    gate_memory_laws(linear_start_ ? residual_surface(current.model, d_, ee_) : out_.surface_before);
     int round = 1;
     bool added = run_rounds(round, current);
     if (try_deferred_memory_laws(current)) added = run_rounds(++round, current) || added;
@@ -219,7 +221,7 @@ class IdentificationLoop {
     if (!added) drop_insignificant(round, current);
     out_.after = current;
     // no step accepted: the final model is the start model, already diagnosed
-    const bool changed = std::any_of(out_.steps.begin(), out_.steps.end(), [](const Step& s) { return s.accepted; });
+    const bool changed = linear_start_ || std::any_of(out_.steps.begin(), out_.steps.end(), [](const Step& s) { return s.accepted; });
     out_.diagnosis_after = changed ? diagnose(current.model, d_, current.evaluation, nullptr, o_.output_error.threads)
                                    : out_.diagnosis_before;
     out_.surface_after = changed ? residual_surface(current.model, d_, ee_) : out_.surface_before;
@@ -265,6 +267,7 @@ class IdentificationLoop {
   std::vector<std::size_t> deferred_; // laws with internal states held back (see gate_memory_laws)
   std::string memory_verdict_;        // what the start model's residual surface says of memory
   bool memory_admitted_by_surface_ = false;  // laws with states are candidates because that surface shows memory
+  std::optional<FittedModel<Model>> linear_start_;   // the best linear start, when a nonlinear start was chosen
   // Trials by (current model, pinned parameters, candidate): a fit is a deterministic function of
   // these and the data set, so a round that meets the same ones again reuses them.
   std::map<std::string, std::vector<Trial>> trial_cache_;
@@ -657,8 +660,11 @@ class IdentificationLoop {
       start_count_ = harder_starts.size();
       auto [harder, index] = fit_start_growing(harder_starts);
       if (start_error(harder) < start_error(fm)) {
+        if (index - (out_.starts.size() - harder_starts.size()) >= linear) {
+          linear_start_ = fm;
+          note_nonlinear_start(harder.model);
+        }
         fm = harder, chosen = index;
-        if (index - (out_.starts.size() - harder_starts.size()) >= linear) note_nonlinear_start(fm.model);
       }
     }
     out_.starts[chosen].chosen = true;
@@ -1126,8 +1132,9 @@ class IdentificationLoop {
                             "are candidates from the first round when the start model's residual grows with the travel "
                             "since the last velocity reversal at the same (z, z'), as hysteresis makes it (at least " +
            detail::num_text(100 * ResidualSurfaceOptions{}.memory_share) +
-           "% of the scatter inside the cells of its residual surface, twice what chance gives and more than it "
-           "explains with the opposite sign, a lag's), and stay "
+           "% of the scatter inside the cells of its residual surface, twice what chance gives and " +
+           detail::num_text(ResidualSurfaceOptions{}.memory_over_lag) + " times what it explains with the opposite "
+           "sign, a lag's), and stay "
            "candidates while the residual after each accepted round still does; otherwise, or once held back again, "
            "they are tried, in further rounds, only if the rounds without them leave the residual unexplained; "
            "when after a round the model still explains less than half of the output variance (the failure test "

@@ -75,8 +75,11 @@ struct ResidualSurfaceOptions {
   double propose_share = 0.3;      // a law explaining this share of the surface is proposed
   double concentration = 2.0;      // a location holding this multiple of its sample share is named
   double memory_share = 0.03;      // travel since the last reversal explaining this share of the scatter, with
-                                   // the sign of passive hysteresis (and more than it explains with the
-                                   // opposite sign, twice what chance gives): memory
+                                   // the sign of passive hysteresis (twice what chance gives, and
+                                   // memory_over_lag times what it explains with the opposite sign): memory
+  // A softening spring's stepped-sine residual leans to the hysteresis sign a little, a Bouc-Wen
+  // law's on the same excitation more: this ratio lies between the two.
+  double memory_over_lag = 1.7;
   // Low-pass the model's forces along the record with the filter that made z'' and the drive, as
   // the measured forces were: otherwise a set-valued law's jump, which the filtered drive shows
   // smeared over the filter's width, leaves its own shape in the surface at every reversal.
@@ -657,13 +660,15 @@ ResidualSurface residual_surface(const Model& model, const DataSet& d, const Equ
 
 /// The residual has memory the model lacks: at the same (z, z') it grows with the travel since the
 /// last velocity reversal, as passive hysteresis makes it, in a share of the cells' scatter of at
-/// least `memory_share`, twice what chance gives and more than the share that falls with the travel.
+/// least `memory_share`, twice what chance gives and `memory_over_lag` times the share that falls
+/// with the travel.
 /// Where a frequency-dependent error (a filter, a delay, the derivative estimate near the sampling
 /// limit) makes most cells fall, hysteresis cannot be read this way and the gate stays shut: the
 /// loop then tries the laws with states only if the others leave the residual unexplained.
 inline bool surface_shows_memory(const ResidualSurface& r) {
   const double share = r.hysteresis_share;
-  return r.note.empty() && share >= r.options.memory_share && share > 2 * r.history_chance && share > r.lag_share;
+  return r.note.empty() && share >= r.options.memory_share && share > 2 * r.history_chance &&
+         share > r.options.memory_over_lag * r.lag_share;
 }
 
 /// Laws proposed by the surface: those explaining at least `propose_share` of it, when it is beyond the noise.
@@ -740,7 +745,8 @@ inline std::string where_phrase(const ResidualSurface& r) {
   if (surface_shows_memory(r))
     s += (s.empty() ? "" : "; ") + std::string("at the same (z, z') it grows with the travel since the last velocity reversal (") +
          share_text(r.hysteresis_share) + " of the scatter, " + share_text(r.history_chance) + " by chance): memory, as in hysteresis";
-  else if (r.lag_share >= r.options.memory_share && r.lag_share > 2 * r.history_chance && r.lag_share > r.hysteresis_share)
+  else if (r.lag_share >= r.options.memory_share && r.lag_share > 2 * r.history_chance &&
+           r.options.memory_over_lag * r.lag_share >= r.hysteresis_share)
     s += (s.empty() ? "" : "; ") + std::string("at the same (z, z') it falls with the travel since the last velocity reversal (") +
          share_text(r.lag_share) + " of the scatter): it lags the motion, as a frequency-dependent error (a filter, a delay, the derivative "
          "estimate) makes it, not as hysteresis does";
