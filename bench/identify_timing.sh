@@ -9,6 +9,8 @@
 #               force offset: asymmetric friction) and with two at once                        < 15 s each
 #   memory      3 force-driven multisine records of 40 000 samples with Dahl friction, and with
 #               Bouc-Wen hysteresis, in place of Coulomb's                                     < 60 s each
+#   chaotic     a bistable harvester driven across its wells at 5 Hz (60 s at 500 Hz), whose
+#               free run no model follows: identified on shooting windows                      < 60 s
 #
 #   identify_timing.sh BUILD_DIR SOURCE_DIR WORK_DIR    -> WORK_DIR/identify.csv (one row per workload)
 #
@@ -89,3 +91,8 @@ for set in "${memory_sets[@]}"; do
   "$rig" --out "$work/$slug" $memory $flags >"$work/$slug.log"
   measure "$slug" "$label" 60 --data "$work/$slug"
 done
+
+# 5. a chaotic record: a bistable harvester (wells at +-10 mm) driven across its wells at 5 Hz
+"$rig" --out "$work/bistable" --stiffness -987 --k3 9.87e6 --c1 7.85 --excitation stepped-sine --frequencies-hz 5 \
+  --amplitudes 0.003 --duration 60 --sample-rate 500 --seed 1 >"$work/bistable.log"
+measure bistable "chaotic bistable record (30 000 samples)" 60 --data "$work/bistable"

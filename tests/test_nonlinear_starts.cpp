@@ -1,6 +1,8 @@
 // Nonlinear starts: on a record a linear model cannot explain (a strongly hardening free decay,
 // whose frequency doubles as its amplitude falls), the equation error proposes the cubic
-// stiffness, and the loop starts from it instead of stopping at a failed linear start.
+// stiffness, and the loop starts from it instead of stopping at a failed linear start. On a
+// chaotic record (a bistable harvester in cross-well motion), whose free run no model can
+// follow, the loop simulates shooting windows from the measured states instead.
 #include <catch2/catch.hpp>
 
 #include "support/identify_fixture.hpp"
@@ -75,10 +77,41 @@ TEST_CASE("nonlinear starts: the loop identifies a strongly hardening free decay
   }
   CHECK(linear_failed);
   CHECK(nonlinear_chosen);
+  CHECK(id.shooting_horizon_s == 0);   // a decay's free run can be followed
   CHECK(std::find(id.effects_added.begin(), id.effects_added.end(), "cubic_stiffness") != id.effects_added.end());
   REQUIRE(id.after.parameters.count("cubic_stiffness.k3"));
   CHECK(id.after.parameters.at("cubic_stiffness.k3").value == Approx(k3_N_m3).epsilon(0.02));
   CHECK(id.after.parameters.at("linear_stiffness.k").value == Approx(k_N_m).epsilon(0.02));
   CHECK(id.after.parameters.at("linear_damping.c1").value == Approx(c_N_s_m).epsilon(0.05));
   CHECK(id.after.errors.holdout < 20.0);
+}
+
+TEST_CASE("shooting windows: a chaotic bistable harvester is identified with its negative and cubic stiffness") {
+  // two wells at +-10 mm, 7 Hz about each, driven across them at 5 Hz (Holmes' chaotic Duffing
+  // oscillator scaled: delta 0.25, gamma 0.3, omega 1 in units of the 5 Hz well frequency)
+  constexpr double k = -987.0, k3 = 9.87e6, c = 7.85;
+  SteppedSinePlan plan;
+  plan.frequencies_hz = {5.0};
+  plan.amplitudes = {0.003};
+  plan.duration_s = 40;
+  plan.sample_rate_hz = 500;
+  Noise noise;
+  noise.z_m = 2e-6;
+  noise.a_base_m_s2 = 2e-3;
+  const DataSet d = make_dataset(virtual_stepped_sine(1.0, 1.0, LinearViscous{c}, Forces(LinearSpring{k}, CubicSpring{k3}),
+                                                      plan, noise, 2));
+  IdentifyOptions o;
+  o.memory_laws = IdentifyOptions::MemoryLaws::never;
+  const auto id = identify<DefaultModel<>>(d, o);
+  INFO(summary(id, "", ""));
+  CHECK(id.shooting_horizon_s == Approx(0.2));   // one cycle of the drive
+  CHECK_FALSE(id.start_fit_failed);
+  REQUIRE(id.after.parameters.count("linear_stiffness.k"));
+  REQUIRE(id.after.parameters.count("cubic_stiffness.k3"));
+  const ParameterEstimate ek = id.after.parameters.at("linear_stiffness.k"), ek3 = id.after.parameters.at("cubic_stiffness.k3");
+  CHECK(std::abs(ek.value - k) < 3 * ek.standard_error);
+  CHECK(std::abs(ek3.value - k3) < 3 * ek3.standard_error);
+  CHECK(ek.value == Approx(k).epsilon(0.01));
+  CHECK(ek3.value == Approx(k3).epsilon(0.01));
+  CHECK(id.after.errors.holdout < 1.0);
 }

@@ -110,6 +110,9 @@ struct IntegrationOptions {
   // bound, stepping over a short breakaway window between two root checks; so
   // stuck steps are capped (0 = a hundredth of the reference period, else 10 ms).
   double stuck_max_step = 0.0;  // s
+  // simulate(): a step budget growing with the simulated time (0: none), so that a model far
+  // faster than the output times fails with IntegrationError instead of crawling
+  double max_steps_per_second = 0.0;
   void validate() const {
     require_positive("rtol", rtol);
     require_positive("z_scale", z_scale);
@@ -117,6 +120,7 @@ struct IntegrationOptions {
     require_positive("e_scale", e_scale);
     require_nonnegative("max_step", max_step);
     require_nonnegative("stuck_max_step", stuck_max_step);
+    require_nonnegative("max_steps_per_second", max_steps_per_second);
     if (friction.kind == FrictionTreatment::regularised) require_positive("eps", friction.eps);
   }
 };
@@ -729,6 +733,11 @@ Trajectory simulate(const Osc& osc, const std::vector<double>& times, double z0,
     const auto& y = integrator.advance_to(t);
     if (!std::isfinite(y[Z_]) || !std::isfinite(y[V_]))
       throw IntegrationError(0, t, "simulation diverged (non-finite state) at t = " + std::to_string(t) + " s");
+    if (options.max_steps_per_second > 0 &&
+        double(integrator.steps()) > 10000 + options.max_steps_per_second * (t - times.front()))
+      throw IntegrationError(CV_TOO_MUCH_WORK, t, "more than " + std::to_string(long(options.max_steps_per_second)) +
+                                                      " steps per simulated second by t = " + std::to_string(t) +
+                                                      " s: the model moves far faster than the output times");
     out.z.push_back(y[Z_]);
     out.v.push_back(y[V_]);
   }

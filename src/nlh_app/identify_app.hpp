@@ -401,13 +401,27 @@ inline nlohmann::json read_report(const std::string& file) {
   return old;
 }
 
+/// The shooting horizon a report's fit simulated its records with (0: free runs).
+inline double shooting_horizon(const nlohmann::json& report, const std::string& file) {
+  if (!report.contains("simulation") || !report["simulation"].contains("shooting_horizon_s")) return 0.0;
+  const nlohmann::json& h = report["simulation"]["shooting_horizon_s"];
+  if (h.is_null()) return 0.0;
+  if (!h.is_number() || !(h.get<double>() > 0) || !std::isfinite(h.get<double>()))
+    throw InputError(file + ": simulation.shooting_horizon_s must be a positive number or null, got " + h.dump());
+  return h.get<double>();
+}
+
 /// --validate: the fitted models of a report evaluated on other records, processed as the fit's were.
 inline int validate_main(const IdentifyArgs& a, const DataSetOptions& given, std::vector<Record> records) {
   const nlohmann::json old = read_report(a.validate);
   std::vector<std::string> notes{"validation: the fitted models were evaluated on these records without refitting; "
                                  "every record is held-out data (train errors are null)"};
-  const DataSet d = make_dataset(std::move(records), validation_options(old, a.validate, given, notes), true);
+  DataSet d = make_dataset(std::move(records), validation_options(old, a.validate, given, notes), true);
   notes.insert(notes.end(), d.notes.begin(), d.notes.end());
+  d.shooting_horizon_s = shooting_horizon(old, a.validate);
+  if (d.shooting_horizon_s > 0)
+    notes.push_back("records simulated in shooting windows of " + detail::num(d.shooting_horizon_s, "%.3g") +
+                    " s, each from the measured state at its start, as in the fit");
   IdModel before, after;
   try {
     before = model_from_report(old, "laws_before", "parameters_before", a.validate, d.m);
@@ -496,6 +510,7 @@ inline int identify_main(const IdentifyArgs& a) {
       {"notes", id.notes},
       {"model", {{"start_laws", o.start_laws}, {"laws_before", id.before.model.active_law_names()},
                  {"laws_after", id.after.model.active_law_names()}}},
+      {"simulation", {{"shooting_horizon_s", id.shooting_horizon_s > 0 ? nlohmann::json(id.shooting_horizon_s) : nlohmann::json(nullptr)}}},
       {"start_fit_failed", id.start_fit_failed},
       {"start_fit_failure", id.start_fit_failed ? nlohmann::json(id.start_fit_failure) : nlohmann::json(nullptr)},
       {"starts", starts},

@@ -147,8 +147,17 @@ struct DataSet {
   PreprocessOptions preprocessing;  // as applied to every record (both cutoffs fixed)
   bool holdout_by_records = false;
   std::vector<std::string> notes;   // what was assumed (mass scale, split)
+  // > 0: every record is simulated in windows of this length, each from the measured (filtered)
+  // state at its start - a short-horizon simulation error, for records whose free run no model
+  // can follow (chaos); 0: free runs from the records' start
+  double shooting_horizon_s = 0.0;
 
   std::size_t size() const { return records.size(); }
+  /// Samples per shooting window of record r (0: free run).
+  std::size_t shooting_window(std::size_t r) const {
+    if (!(shooting_horizon_s > 0)) return 0;
+    return std::max<std::size_t>(2, std::size_t(std::lround(shooting_horizon_s * prepared[r].fs)));
+  }
   /// No record is driven beyond its noise: a free motion, which fixes only the forces' ratios to M.
   bool undriven() const {
     return !drive_of.empty() && std::all_of(drive_of.begin(), drive_of.end(), [](const RecordDrive& e) { return e.kind == RecordDrive::none; });
@@ -417,6 +426,18 @@ inline std::optional<RecordDrive> noisy_drive(const DataSet& d, std::size_t i, s
   RecordDrive e = d.drive_of[i];
   e.signal = SmoothSignal(r.t, x, r.path + " excitation with synthetic noise");
   return e;
+}
+
+/// The data set with white noise of each record's estimated levels added to its filtered state
+/// (noise_z, noise_v), from which shooting windows start; `seed` picks the realisation.
+inline DataSet with_noisy_states(const DataSet& d, std::uint64_t seed) {
+  DataSet out = d;
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    PreparedRecord& p = out.prepared[i];
+    const std::vector<double> nz = unit_white_noise(p.z.size(), seed + 2 * i), nv = unit_white_noise(p.v.size(), seed + 2 * i + 1);
+    for (std::size_t k = 0; k < p.z.size(); ++k) p.z[k] += p.noise_z * nz[k], p.v[k] += p.noise_v * nv[k];
+  }
+  return out;
 }
 
 /// Training and held-out segments (every record held out when only evaluating).

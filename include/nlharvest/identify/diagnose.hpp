@@ -44,6 +44,7 @@ struct Diagnosis {
   double noise_floor_m = 0;              // rms over the segments' samples of the records' noise floors (z and input noise)
   double z_noise_floor_m = 0;            // ... of the z sensor noise alone
   double input_noise_floor_m = 0;        // ... of the input noise alone (input_noise_response)
+  bool start_state_noise = false;   // the input floor counts the noise of shooting windows' start states
   double output_residual_rms_m = 0;      // training rms(z_sim - z)
   double residual_to_noise = 0;          // the two above, divided; NaN when the noise floor is unknown
   // why the noise floor is unknown (a record's spectrum was cut with no flat part above the signal:
@@ -64,15 +65,19 @@ struct Diagnosis {
 /// driven by its drive plus synthetic white noise of the record's estimated excitation noise
 /// (filtered as the drive is), minus the model driven by its drive alone (`nominal`, every
 /// sample). The measured drive carries one realisation of that noise, so a perfect model still
-/// leaves this much residual beside the z sensor's own noise. Zero in closed loop: the simulation
+/// leaves this much residual beside the z sensor's own noise. With shooting windows, the noise of
+/// the measured states they start from is added too. Zero in closed loop: the simulation
 /// is then driven by the reference z_ref, not by the force sensor. Throws IntegrationError.
 template <class Model>
 double input_noise_response(const Model& model, const DataSet& d, const Segment& s, const SimulatedRecord& nominal,
                             double rtol = 1e-7, Multistep method = Multistep::adams) {
   const std::optional<RecordDrive> perturbed = detail::noisy_drive(d, s.record, 1 + s.record);
-  if (!perturbed || s.end <= s.begin) return 0.0;
-  const SimulatedRecord sim =
-      simulate_record_driven(model, d, s.record, *perturbed, all_samples(d.records[s.record].t.size()), rtol, method);
+  const bool shooting = d.shooting_horizon_s > 0;   // the windows' measured start states are noisy too
+  if ((!perturbed && !shooting) || s.end <= s.begin) return 0.0;
+  const DataSet noisy_states = shooting ? detail::with_noisy_states(d, 7 + s.record) : DataSet{};
+  const SimulatedRecord sim = simulate_record_driven(model, shooting ? noisy_states : d, s.record,
+                                                     perturbed ? *perturbed : d.drive_of[s.record],
+                                                     all_samples(d.records[s.record].t.size()), rtol, method);
   double ss = 0;
   for (std::size_t i = s.begin; i < s.end; ++i) ss += std::pow(sim.z[i] - nominal.z[i], 2);
   return std::sqrt(ss / double(s.end - s.begin));
@@ -94,6 +99,7 @@ std::vector<std::array<double, 2>> noise_floors(const Model& model, const DataSe
   }
   g.z_noise_floor_m = n > 0 ? std::sqrt(z2 / n) : 0.0;
   g.input_noise_floor_m = n > 0 ? std::sqrt(u2 / n) : 0.0;
+  g.start_state_noise = d.shooting_horizon_s > 0;
   g.noise_floor_m = std::hypot(g.z_noise_floor_m, g.input_noise_floor_m);
   return out;
 }

@@ -30,6 +30,8 @@
 #include <mutex>
 #include <optional>
 #include <string>
+#include <tuple>
+#include <utility>
 #include <vector>
 
 #include "diagnose.hpp"
@@ -66,6 +68,13 @@ struct IdentifyOptions {
   // and otherwise only in rounds after the others, if those leave the residual unexplained.
   // Named in `candidates`: always tried.
   enum class MemoryLaws { when_needed, always, never } memory_laws = MemoryLaws::when_needed;
+  // When no start explains half of the output in a free run, the starts are fitted again with the
+  // records simulated in windows of this many cycles of the fastest record's tone or characteristic
+  // frequency, each from the measured state at its start; kept when the best explains half of the
+  // output so and its own free runs from starts `shooting_start_spread` of the record's rms apart
+  // part by more than half the rms within the record (0 cycles: never).
+  double shooting_cycles = 1;
+  double shooting_start_spread = 1e-3;
 };
 
 struct ParameterEstimate {
@@ -136,6 +145,7 @@ struct Identification {
   std::vector<std::string> notes;
   double seconds = 0;
   long simulations = 0;
+  double shooting_horizon_s = 0;     // > 0: every record was simulated in windows this long (DataSet)
 };
 
 namespace detail {
@@ -235,6 +245,7 @@ class IdentificationLoop {
     }
     out_.seconds = elapsed();
     out_.simulations = simulations_;
+    out_.shooting_horizon_s = d_.shooting_horizon_s;
     return std::move(out_);
   }
 
@@ -256,7 +267,7 @@ class IdentificationLoop {
     bool costed = false;   // cost already known on the screen window (a probe's final cost)
   };
 
-  const DataSet& d_;
+  DataSet d_;   // a copy: the loop may choose the records' shooting horizon
   const IdentifyOptions& o_;
   Identification<Model> out_;
   std::vector<std::size_t> start_, candidates_;
@@ -478,9 +489,11 @@ class IdentificationLoop {
   /// A short fit on the screen window. Undriven records have no drive to hold the phase of a free
   /// run, so a model a little off loses it within the window: the fit grows from the records' start.
   double screen_fit(Model& m, const std::vector<std::size_t>& pin, const OutputErrorOptions& so) {
-    if (d_.undriven()) grow_from_start(m, screen_segments_, pin, so);
+    if (grows_from_start()) grow_from_start(m, screen_segments_, pin, so);
     return short_fit(m, screen_segments_, pin, so);
   }
+  /// Free runs of undriven records (shooting windows start from the records' own states).
+  bool grows_from_start() const { return d_.undriven() && !(d_.shooting_horizon_s > 0); }
   /// Short fits on windows from the records' start, doubling from four cycles of the fastest
   /// record's characteristic frequency to half of `segments`.
   void grow_from_start(Model& m, const std::vector<Segment>& segments, const std::vector<std::size_t>& pin,
@@ -499,7 +512,7 @@ class IdentificationLoop {
   /// Full output-error fit on the fit window and evaluation on every sample. Without standard
   /// errors (a trial that may be rejected), add_standard_errors completes it when it is kept.
   FittedModel<Model> refit(Model m, const std::vector<std::size_t>& pin, unsigned threads, bool standard_errors = true) {
-    if (d_.undriven()) grow_from_start(m, fit_segments_, pin, short_options(o_.screen_iterations, threads));   // as in screen_fit
+    if (grows_from_start()) grow_from_start(m, fit_segments_, pin, short_options(o_.screen_iterations, threads));   // as in screen_fit
     OutputErrorOptions oe = o_.output_error;
     oe.threads = threads;
     oe.standard_errors = standard_errors;
@@ -666,9 +679,88 @@ class IdentificationLoop {
         }
         fm = harder, chosen = index;
       }
+      if (start_error(fm) > o_.start_failure_nrmse) try_shooting(harder_starts, linear, fm, chosen);
     }
     out_.starts[chosen].chosen = true;
     return fm;
+  }
+  /// A free run that no model can follow (chaos) tests no model. Every start fitted again with the
+  /// records simulated in shooting windows; kept when the best explains half of the output so and
+  /// its own free run cannot be followed (free_run_parting), otherwise the free runs stand.
+  void try_shooting(const std::vector<std::pair<std::string, Model>>& starts, std::size_t linear,
+                    FittedModel<Model>& fm, std::size_t& chosen) {
+    double fastest_hz = 0;
+    for (const Segment& s : d_.train)
+      fastest_hz = std::max({fastest_hz, d_.prepared[s.record].characteristic_hz, d_.prepared[s.record].f0});
+    if (!(fastest_hz > 0) || !(o_.shooting_cycles > 0) || d_.closed_loop) return;
+    d_.shooting_horizon_s = o_.shooting_cycles / fastest_hz;
+    // windows are independent of each other: the whole training part is fitted (the fit window
+    // holds a free run to the cycles it needs to converge)
+    const auto free_run_windows = std::make_pair(fit_segments_, screen_segments_);
+    fit_segments_ = d_.train;
+    screen_segments_ = shortened(fit_segments_, o_.screen_window_fraction, 2.0);
+    say("no start explains half of the output in a free run: the starts on shooting windows of " +
+        detail::num_text(d_.shooting_horizon_s) + " s");
+    const OutputErrorOptions so = short_options(o_.start_iterations, o_.output_error.threads);
+    std::vector<Model> fitted(starts.size());
+    std::vector<double> cost(starts.size());
+    parallel_for(starts.size(), o_.output_error.threads, [&](std::size_t k) {
+      fitted[k] = starts[k].second;
+      cost[k] = short_fit(fitted[k], screen_segments_, pinned_, so);
+    });
+    const std::size_t first = out_.starts.size();
+    std::size_t best = 0, best_linear = 0;
+    for (std::size_t k = 0; k < starts.size(); ++k) {
+      out_.starts.push_back({starts[k].first + ", shooting windows", std::numeric_limits<double>::quiet_NaN(),
+                             short_window_nrmse(cost[k]), false});
+      if (cost[k] < cost[best]) best = k;
+      if (k < linear && cost[k] < cost[best_linear]) best_linear = k;
+    }
+    FittedModel<Model> shot = refit(fitted[best], pinned_, o_.output_error.threads);
+    const double parting = start_error(shot) <= o_.start_failure_nrmse ? free_run_parting(shot.model) : 0.0;
+    if (!(parting > 0.5)) {
+      d_.shooting_horizon_s = 0;
+      std::tie(fit_segments_, screen_segments_) = free_run_windows;
+      say("shooting windows not used: the best start " +
+          (start_error(shot) > o_.start_failure_nrmse ? std::string("explains less than half of them either")
+                                                       : "follows the records in a free run"));
+      return;
+    }
+    if (best >= linear) linear_start_ = refit(fitted[best_linear], pinned_, o_.output_error.threads);
+    else linear_start_.reset();
+    out_.notes.push_back("records simulated in shooting windows of " + detail::num_text(d_.shooting_horizon_s) +
+                         " s (" + detail::num_text(o_.shooting_cycles) + " cycle(s) at " + detail::num_text(fastest_hz) +
+                         " Hz), each from the measured state at its start, and fitted on the whole training part: no "
+                         "start explained half of the output in a free run, and the model fitted so parts from itself by " +
+                         detail::num_text(100 * parting) + "% of the rms within the record when started " +
+                         detail::num_text(o_.shooting_start_spread) + " of the rms apart (no model can follow its free run)");
+    say(out_.notes.back());
+    if (best >= linear) note_nonlinear_start(shot.model);
+    fm = shot, chosen = first + best;
+  }
+  /// The rms difference, over the second half of each training record and relative to its rms,
+  /// between two free runs of `model` from starts shooting_start_spread of the rms apart
+  /// (the largest over records; +inf when a free run fails).
+  double free_run_parting(const Model& model) const {
+    double worst = 0;
+    for (const Segment& s : d_.train) {
+      const std::size_t r = s.record;
+      const PreparedRecord& p = d_.prepared[r];
+      DataSet free_run = d_;
+      free_run.shooting_horizon_s = 0;
+      const auto idx = all_samples(d_.records[r].t.size());
+      try {
+        const double dz = o_.shooting_start_spread * p.z_rms;
+        const SimulatedRecord a = simulate_span(model, free_run, r, d_.drive_of[r], idx, p.z_start, p.v_start, 1e-7, o_.output_error.method);
+        const SimulatedRecord b = simulate_span(model, free_run, r, d_.drive_of[r], idx, p.z_start + dz, p.v_start, 1e-7, o_.output_error.method);
+        double e = 0;
+        for (std::size_t i = idx.size() / 2; i < idx.size(); ++i) e += std::pow(a.z[i] - b.z[i], 2);
+        worst = std::max(worst, std::sqrt(e / double(idx.size() - idx.size() / 2)) / std::max(p.z_rms, 1e-300));
+      } catch (const IntegrationError&) {
+        return std::numeric_limits<double>::infinity();
+      }
+    }
+    return worst;
   }
   /// The start model holds laws beyond the start laws: say which, and why.
   void note_nonlinear_start(const Model& m) {

@@ -14,6 +14,7 @@
 #include <Eigen/Dense>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <vector>
@@ -55,12 +56,12 @@ struct SimulatedRecord {
   std::vector<double> z, v, force;
 };
 
-/// Simulates record r of the data set with `model` at the given samples (index[0] is the start).
+/// Simulates record r with `model` at the given samples, from state (z0, v0) at sample index[0].
 /// `drive` replaces the record's own (an input perturbed by synthetic sensor noise, see diagnose.hpp).
 template <class Model>
-SimulatedRecord simulate_record_driven(const Model& model, const DataSet& d, std::size_t r, const RecordDrive& e,
-                                       const std::vector<std::size_t>& index, double rtol, Multistep method,
-                                       bool steps_end_on_drive_samples = true) {
+SimulatedRecord simulate_span(const Model& model, const DataSet& d, std::size_t r, const RecordDrive& e,
+                              const std::vector<std::size_t>& index, double z0, double v0, double rtol,
+                              Multistep method, bool steps_end_on_drive_samples = true) {
   if (index.empty()) return {};
   const Record& rec = d.records[r];
   const PreparedRecord& p = d.prepared[r];
@@ -76,8 +77,10 @@ SimulatedRecord simulate_record_driven(const Model& model, const DataSet& d, std
   o.v_scale = std::max(p.v_rms, 1e-12);
   o.e_scale = std::max(model.M * p.v_rms * p.v_rms, 1e-300);
   o.stuck_max_step = p.dt;
-  const bool first = index.front() == 0;
-  const Trajectory tr = simulate(osc, times, first ? p.z_start : p.z[index.front()], first ? p.v_start : p.v[index.front()], o);
+  // a trial model whose motion is far faster than anything the record resolves fails at once
+  // instead of crawling (a start proposed with a tiny mass)
+  o.max_steps_per_second = 1000 * p.fs;
+  const Trajectory tr = simulate(osc, times, z0, v0, o);
   SimulatedRecord out;
   out.index = index;
   out.z = tr.z;
@@ -85,6 +88,47 @@ SimulatedRecord simulate_record_driven(const Model& model, const DataSet& d, std
   if (d.closed_loop) {
     out.force.resize(times.size());
     for (std::size_t k = 0; k < times.size(); ++k) out.force[k] = e.drive(times[k], tr.z[k], tr.v[k], d.m);
+  }
+  return out;
+}
+
+/// Simulates record r of the data set with `model` at the given (increasing) samples: a free run
+/// from the record's start state (index[0] = 0) or from the measured state at index[0]; with a
+/// shooting horizon, each window of the record from the measured state at its start (the first
+/// from the start state), windows that hold none of the samples skipped.
+template <class Model>
+SimulatedRecord simulate_record_driven(const Model& model, const DataSet& d, std::size_t r, const RecordDrive& e,
+                                       const std::vector<std::size_t>& index, double rtol, Multistep method,
+                                       bool steps_end_on_drive_samples = true) {
+  if (index.empty()) return {};
+  const PreparedRecord& p = d.prepared[r];
+  auto state = [&](std::size_t i) { return i == 0 ? std::array<double, 2>{p.z_start, p.v_start} : std::array<double, 2>{p.z[i], p.v[i]}; };
+  const std::size_t window = d.shooting_window(r);
+  if (window == 0) {
+    const auto s0 = state(index.front());
+    return simulate_span(model, d, r, e, index, s0[0], s0[1], rtol, method, steps_end_on_drive_samples);
+  }
+  SimulatedRecord out;
+  out.index = index;
+  out.z.resize(index.size());
+  out.v.resize(index.size());
+  if (d.closed_loop) out.force.resize(index.size());
+  for (std::size_t a = 0; a < index.size();) {
+    const std::size_t w0 = index[a] / window * window;
+    std::size_t b = a;
+    while (b < index.size() && index[b] < w0 + window) ++b;
+    std::vector<std::size_t> part;
+    if (index[a] != w0) part.push_back(w0);
+    part.insert(part.end(), index.begin() + long(a), index.begin() + long(b));
+    const auto s0 = state(w0);
+    const SimulatedRecord piece = simulate_span(model, d, r, e, part, s0[0], s0[1], rtol, method, steps_end_on_drive_samples);
+    const std::size_t skip = part.size() - (b - a);
+    for (std::size_t k = a; k < b; ++k) {
+      out.z[k] = piece.z[k - a + skip];
+      out.v[k] = piece.v[k - a + skip];
+      if (d.closed_loop) out.force[k] = piece.force[k - a + skip];
+    }
+    a = b;
   }
   return out;
 }
@@ -275,9 +319,10 @@ OutputErrorProblem<Model> output_error_problem(const Model& model, const DataSet
 /// scored sample, and the excitation sensor's noise that drives the simulation, by `realisations`
 /// synthetic noise records added to the drive (detail::noisy_drive). The response to the latter is
 /// coloured by the model - narrowband near a resonance - so the residual's autocorrelation,
-/// truncated at its first non-positive lag, misses most of its correlation. A residual change dr
+/// truncated at its first non-positive lag, misses most of its correlation. With shooting windows,
+/// the noise of the measured states they start from too (with_noisy_states). A residual change dr
 /// moves the least-squares estimate by -J^+ dr. Empty in closed loop and when no record has a
-/// noisy drive; `sims` counts the simulations.
+/// noisy drive or shooting windows; `sims` counts the simulations.
 template <class Model>
 Eigen::MatrixXd propagated_noise_covariance(const OutputErrorProblem<Model>& prob, const Eigen::VectorXd& q,
                                             const Eigen::VectorXd& r, const Eigen::MatrixXd& J, int realisations,
@@ -285,7 +330,8 @@ Eigen::MatrixXd propagated_noise_covariance(const OutputErrorProblem<Model>& pro
   const DataSet& d = *prob.data;
   bool noisy = false;
   for (const Segment& s : prob.segments) noisy = noisy || detail::has_noisy_drive(d, s.record);
-  if (d.closed_loop || !noisy || realisations <= 0 || J.cols() == 0) return {};
+  const bool shooting = d.shooting_horizon_s > 0;
+  if (d.closed_loop || !(noisy || shooting) || realisations <= 0 || J.cols() == 0) return {};
   const Eigen::MatrixXd A = J.completeOrthogonalDecomposition().pseudoInverse();   // free x rows
   const auto off = prob.offsets();
   Eigen::VectorXd w(J.rows());   // z noise variance per row
@@ -297,11 +343,19 @@ Eigen::MatrixXd propagated_noise_covariance(const OutputErrorProblem<Model>& pro
   int k = 0;
   for (; k < realisations; ++k) {
     Eigen::VectorXd dr = Eigen::VectorXd::Zero(J.rows());
+    OutputErrorProblem<Model> noisy_states;
+    DataSet states;
+    if (shooting) {
+      states = detail::with_noisy_states(d, 7919 * std::uint64_t(k + 1));
+      noisy_states = prob;
+      noisy_states.data = &states;
+    }
+    const OutputErrorProblem<Model>& pk = shooting ? noisy_states : prob;
     parallel_for(prob.segments.size(), prob.options.threads, [&](std::size_t s) {
       const auto drive = detail::noisy_drive(d, prob.segments[s].record, 1000 * std::uint64_t(k + 1) + prob.segments[s].record);
-      if (!drive) return;
+      if (!drive && !shooting) return;
       try {
-        prob.segment_residual(m, s, dr.data() + off[s], &*drive);
+        pk.segment_residual(m, s, dr.data() + off[s], drive ? &*drive : nullptr);
         for (std::size_t i = off[s]; i < off[s + 1]; ++i) dr[Eigen::Index(i)] -= r[Eigen::Index(i)];
       } catch (const IntegrationError&) {   // this realisation of this record is left out
         dr.segment(Eigen::Index(off[s]), Eigen::Index(off[s + 1] - off[s])).setZero();

@@ -35,7 +35,8 @@ inline std::string diagnosis_block(const Diagnosis& g) {
   s << "    output residual rms " << num(g.output_residual_rms_m) << " m";
   if (g.noise_floor_unknown.empty())
     s << " = " << num(g.residual_to_noise, "%.3g") << " x the noise floor (" << num(g.noise_floor_m)
-      << " m: z sensor noise " << num(g.z_noise_floor_m) << " m, excitation sensor noise through the model "
+      << " m: z sensor noise " << num(g.z_noise_floor_m) << " m, excitation sensor noise"
+      << (g.start_state_noise ? " and the shooting windows' start-state noise" : "") << " through the model "
       << num(g.input_noise_floor_m) << " m)\n";
   else
     s << "; noise floor unknown, at least " << num(g.noise_floor_m) << " m: " << g.noise_floor_unknown << "\n";
