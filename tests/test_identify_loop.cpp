@@ -154,6 +154,29 @@ TEST_CASE("two effects in one record set are both found: a softening spring and 
   CHECK(std::any_of(progress.begin(), progress.end(), [](const std::string& l) { return l.find("round 2") != std::string::npos; }));
 }
 
+TEST_CASE("a rig held by its static friction in most records is identified with Stribeck friction") {
+  // static friction 2.6 times the kinetic level: at these drives 7 of the 12 records never slide
+  // (z within its noise), and the others stick for much of each cycle
+  // (the stepped-sine workload of bench/identify_timing.sh: 25 s at 200 Hz, a 2 s fade-in)
+  SteppedSinePlan plan = small_plan({4, 5, 6, 7}, {0.0005, 0.001, 0.002}, 25);
+  plan.ramp_s = 2;
+  const auto records = virtual_stepped_sine(
+      m_true, M_true, Forces(LinearViscous{c1_true}, CoulombFriction{fs_true}, StribeckFriction{0.0, 1.6, 0.01}),
+      LinearSpring{k_true}, plan, Noise{}, 5);
+  IdentifyOptions o;
+  o.memory_laws = IdentifyOptions::MemoryLaws::never;
+  const auto id = identify<DefaultModel<>>(make_dataset(records), o);
+  INFO(summary(id));
+  CHECK_FALSE(id.start_fit_failed);
+  CHECK(has(id.effects_added, "stribeck_friction"));
+  REQUIRE(id.after.parameters.count("stribeck_friction.fs_excess"));
+  // the levels are near, not yet within 3 standard errors on every realisation
+  CHECK(id.after.parameters.at("stribeck_friction.fs_excess").value == Approx(1.6).epsilon(0.1));
+  CHECK(id.after.parameters.at("coulomb_friction.fs").value == Approx(fs_true).epsilon(0.15));
+  CHECK(id.after.parameters.at("M").value == Approx(M_true).epsilon(0.03));
+  CHECK(id.after.errors.holdout < 0.1 * id.before.errors.holdout);
+}
+
 TEST_CASE("a candidate met again on the same model keeps its earlier trial") {
   // the rig's softening spring is not in the law list: the residual stays unexplained after the
   // round without memory laws, so Dahl friction is tried in a further round on the same model,

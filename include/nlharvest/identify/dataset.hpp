@@ -153,6 +153,22 @@ struct DataSet {
   double shooting_horizon_s = 0.0;
 
   std::size_t size() const { return records.size(); }
+  /// The least rms a record's errors are normalised by: a fifth of the median rms of z over the
+  /// segments' records that move beyond 3 times their z noise (over all of them if none does). A
+  /// record held by friction, its z within its noise, must not dominate a cost or an average: any
+  /// model that lets it slide a little would be "thousands of percent" off there.
+  double motion_floor_m(const std::vector<Segment>& segments) const {
+    std::vector<double> moving, all;
+    for (const Segment& s : segments) {
+      const PreparedRecord& p = prepared[s.record];
+      all.push_back(p.z_rms);
+      if (p.z_rms > 3 * p.noise_z) moving.push_back(p.z_rms);
+    }
+    std::vector<double>& rms = moving.empty() ? all : moving;
+    if (rms.empty()) return 0.0;
+    std::nth_element(rms.begin(), rms.begin() + long(rms.size() / 2), rms.end());
+    return 0.2 * rms[rms.size() / 2];
+  }
   /// Samples per shooting window of record r (0: free run).
   std::size_t shooting_window(std::size_t r) const {
     if (!(shooting_horizon_s > 0)) return 0;

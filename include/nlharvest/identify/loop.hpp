@@ -793,12 +793,14 @@ class IdentificationLoop {
     say("start fit failed");
   }
   /// The start-failure measure: the smaller of the pooled training NRMSE (dominated by the
-  /// records that move most) and the rms over training records of each record's NRMSE. A
+  /// records that move most) and the rms over training records of each record's NRMSE (normalised by at
+  /// least DataSet::motion_floor_m: a record held by friction does not count as thousands of percent). A
   /// linear start on a strongly hardening rig misses the jump of the resonant record (pooled
   /// error above 100%) yet explains the other records: that is a missing effect, not a failed fit.
   double start_error(const FittedModel<Model>& fm) const { return std::min(fm.score_train(), record_averaged_nrmse(fm)); }
   double record_averaged_nrmse(const FittedModel<Model>& fm) const {
     double sum = 0;
+    const double floor = d_.motion_floor_m(d_.train);
     for (const Segment& s : d_.train) {
       const auto& z = d_.records[s.record].z;
       const auto& sim = fm.evaluation.simulated[s.record].z;
@@ -806,6 +808,7 @@ class IdentificationLoop {
       for (std::size_t i = s.begin; i < s.end; ++i) mean += z[i];
       mean /= double(std::max<std::size_t>(1, s.end - s.begin));
       for (std::size_t i = s.begin; i < s.end; ++i) e += std::pow(sim[i] - z[i], 2), v += std::pow(z[i] - mean, 2);
+      v = std::max(v, double(s.end - s.begin) * floor * floor);
       sum += v > 0 ? e / v : 1.0;
     }
     return 100 * std::sqrt(sum / double(std::max<std::size_t>(1, d_.train.size())));

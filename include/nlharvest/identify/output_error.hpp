@@ -164,12 +164,8 @@ struct OutputErrorProblem {
 
   void prepare() {
     index.clear(); scored.clear(); z_weight.clear(); f_weight.clear(); rows = 0;
-    // A record that barely moves (held by friction) must not dominate: its
-    // normaliser is at least a fifth of the median record's rms.
-    std::vector<double> rms;
-    for (const Segment& s : segments) rms.push_back(data->prepared[s.record].z_rms);
-    std::nth_element(rms.begin(), rms.begin() + long(rms.size() / 2), rms.end());
-    const double floor = rms.empty() ? 0.0 : 0.2 * rms[rms.size() / 2];
+    // a record that barely moves (held by friction) must not dominate (DataSet::motion_floor_m)
+    const double floor = data->motion_floor_m(segments);
     for (const Segment& s : segments) {
       const std::size_t len = s.end - s.begin;
       const std::size_t stride = std::max<std::size_t>(1, len / std::max<std::size_t>(1, options.max_fit_samples));
