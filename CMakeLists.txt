@@ -12,6 +12,12 @@ option(NLH_BUILD_TESTS "Build the test suite" ON)
 option(NLH_BUILD_APPS "Build the command-line apps" ON)
 option(NLH_BUILD_BENCH "Build the benchmarks" ON)
 option(NLH_BUILD_EXAMPLES "Build the examples (run by ctest when NLH_BUILD_TESTS is on)" ON)
+# scripts/sanitize.sh turns this on for its clang build: the apps and benchmarks then share
+# one PCH in which clang instantiates the library's templates once (CMake's
+# PCH_INSTANTIATE_TEMPLATES) instead of once per program. Off by default: GCC cannot keep
+# those instantiations in a PCH (a TU measured slower with one), and without it every
+# program checks its own includes.
+option(NLH_PCH "Compile the apps and benchmarks with a shared precompiled header" OFF)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(SUNDIALS 6.4 REQUIRED CONFIG COMPONENTS cvode)
@@ -26,6 +32,7 @@ target_link_libraries(nlharvest INTERFACE Eigen3::Eigen SUNDIALS::cvode)
 target_compile_features(nlharvest INTERFACE cxx_std_17)
 
 set(NLH_WARNINGS -Wall -Wextra -Wpedantic)
+include(cmake/NlhPch.cmake)
 
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
@@ -52,6 +59,14 @@ if(NLH_BUILD_APPS OR NLH_BUILD_TESTS OR NLH_BUILD_BENCH)
   target_include_directories(nlh_app_support INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/src)
   target_link_libraries(nlh_app_support INTERFACE nlharvest::nlharvest CLI11::CLI11
     nlohmann_json::nlohmann_json Boost::iostreams Boost::system Boost::filesystem Threads::Threads)
+  # With NLH_PCH the apps and the benchmarks share one precompiled header.
+  nlh_pch_host(nlh_pch_apps <nlharvest/nlharvest.hpp> <nlh_app/cli.hpp> <nlh_app/sweep.hpp>
+    <nlh_app/identify_app.hpp> <nlh_app/paper_section2.hpp> <nlh_app/random_app.hpp>
+    <nlh_app/rig_outputs.hpp> <nlh_app/virtual_rig_app.hpp>)
+  if(NLH_PCH)
+    target_link_libraries(nlh_pch_apps PRIVATE nlh_app_support)
+    target_compile_options(nlh_pch_apps PRIVATE ${NLH_WARNINGS})
+  endif()
 endif()
 
 if(NLH_BUILD_APPS)

@@ -6,4 +6,5 @@ foreach(source ${NLH_BENCH_SOURCES})
   target_link_libraries(${name} PRIVATE nlh_app_support)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests)   # tests/support/: shared references
   target_compile_options(${name} PRIVATE ${NLH_WARNINGS})
+  nlh_use_pch(${name} nlh_pch_apps)
 endforeach()
