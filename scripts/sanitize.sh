@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# CI stage: builds the tests AND the apps with AddressSanitizer + UndefinedBehaviorSanitizer
+# CI stage: builds the tests AND the apps (and the benchmarks, never run here: CI compiles
+# them only here) with AddressSanitizer + UndefinedBehaviorSanitizer
 # (clang 14: it builds them faster than GCC) into ${ASAN_BUILD_DIR:-build-asan} and runs
 # the whole ctest suite there, so the tests that start apps as processes (NLH_BIN) exercise
 # sanitized apps too. Any report aborts the offending process and fails the stage.
@@ -22,7 +23,7 @@ examples=ON; [ -z "${SANITIZE_TARGETS:-}" ] || examples=OFF
 cmake -S . -B "$BUILD_DIR" -G Ninja -DCMAKE_CXX_COMPILER="$CXX" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O0 -g1" \
   -DCMAKE_CXX_FLAGS="$SAN" -DCMAKE_EXE_LINKER_FLAGS="$SAN" \
-  -DNLH_BUILD_BENCH=OFF -DNLH_PCH=ON -DNLH_BUILD_EXAMPLES="$examples" >/dev/null
+  -DNLH_PCH=ON -DNLH_BUILD_EXAMPLES="$examples" >/dev/null
 # SANITIZE_TARGETS limits the build to some programs (CI: the fast tests plus every app,
 # which the bad-input test runs as processes); tests of programs not built are skipped.
 if [ -n "${SANITIZE_TARGETS:-}" ]; then

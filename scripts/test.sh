@@ -15,7 +15,10 @@ stage_done() {
 }
 scripts/setup-debian.sh
 stage_done setup
-scripts/build.sh
+# No test runs the benchmarks, so the sanitizer stage compiles them (they must keep
+# building) instead of this -O3 build, unless that stage is skipped.
+bench=OFF; [ "${NLH_SANITIZE:-1}" != 0 ] || bench=ON
+scripts/build.sh -DNLH_BUILD_BENCH="$bench"
 stage_done build
 ctest --test-dir build --output-on-failure --timeout 900 -j "$(nproc)"
 stage_done ctest
@@ -31,11 +34,12 @@ stage_done doc
 # Robustness stages: the tests and apps under ASan + UBSan, then bounded
 # libFuzzer runs (clang 14, installed by fuzz.sh). NLH_SANITIZE=0 / NLH_FUZZ=0 skip them.
 # The sanitized stage covers the core, records, HB, paper, sweeps, bad input and numerical
-# failure with every app; the slow identification and rig-fit tests run unsanitized above
-# (scripts/sanitize.sh alone sanitizes everything).
+# failure with every app (and compiles the benchmarks); the slow identification and rig-fit
+# tests run unsanitized above (scripts/sanitize.sh alone sanitizes everything).
 apps=$(ls apps/nlh-*.cpp | sed 's|apps/||; s|\.cpp||' | tr '\n' ' ')
+benches=$(ls bench/bench_*.cpp | sed 's|bench/||; s|\.cpp||' | tr '\n' ' ')
 [ "${NLH_SANITIZE:-1}" = 0 ] || SANITIZE_TARGETS="${SANITIZE_TARGETS:-test_core test_records test_harmonic_balance \
-  test_paper test_apps_sweep test_bad_input test_numerical_failure $apps}" scripts/sanitize.sh
+  test_paper test_apps_sweep test_bad_input test_numerical_failure $apps $benches}" scripts/sanitize.sh
 stage_done sanitize
 [ "${NLH_FUZZ:-1}" = 0 ] || FUZZ_SECONDS="${FUZZ_SECONDS:-20}" scripts/fuzz.sh
 stage_done fuzz
