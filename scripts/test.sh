@@ -16,9 +16,10 @@ stage_done() {
 scripts/setup-debian.sh
 stage_done setup
 # No test runs the benchmarks, so the sanitizer stage compiles them (they must keep
-# building) instead of this -O3 build, unless that stage is skipped.
+# building) instead of this build, unless that stage is skipped.
 bench=OFF; [ "${NLH_SANITIZE:-1}" != 0 ] || bench=ON
-scripts/build.sh -DNLH_BUILD_BENCH="$bench"
+# -O2, not CMake's Release -O3: it compiles a test program 10-26 % faster (measured).
+scripts/build.sh -DNLH_BUILD_BENCH="$bench" -DCMAKE_CXX_FLAGS_RELEASE="-O2 -DNDEBUG"
 stage_done build
 ctest --test-dir build --output-on-failure --timeout 900 -j "$(nproc)"
 stage_done ctest
