@@ -21,22 +21,39 @@ CXX=$(command -v clang++-14 || command -v clang++)
 cmake -S tests/fuzz -B "$BUILD_DIR" -G Ninja -DCMAKE_CXX_COMPILER="$CXX" >/dev/null
 cmake --build "$BUILD_DIR" -j "${JOBS:-$(nproc)}" --target "${harnesses[@]}"
 
+# Runs harness $1 for SECONDS_EACH s; its exit code goes to $BUILD_DIR/$1.rc.
+run_harness() {
+  local h=$1 rc=0
+  rm -f "$BUILD_DIR/$h.rc"
+  mkdir -p "$BUILD_DIR/corpus/$h" "$BUILD_DIR/crashes/$h"
+  # -close_fd_mask=3: the apps' error lines would flood the log; -timeout: a hang is a finding.
+  "$BUILD_DIR/$h" -max_total_time="$SECONDS_EACH" -timeout=20 -rss_limit_mb=2048 -close_fd_mask=3 \
+    -print_final_stats=1 -artifact_prefix="$BUILD_DIR/crashes/$h/" "$BUILD_DIR/corpus/$h" \
+    "tests/fuzz/corpus/$h" >"$BUILD_DIR/$h.log" 2>&1 || rc=$?
+  echo $rc >"$BUILD_DIR/$h.rc"
+}
+# Each libFuzzer run uses one core: up to JOBS harnesses run at once, each still for
+# SECONDS_EACH s of its own core.
+running=0
+for h in "${harnesses[@]}"; do
+  if [ $running -ge "${JOBS:-$(nproc)}" ]; then
+    wait -n
+    running=$((running - 1))
+  fi
+  run_harness "$h" &
+  running=$((running + 1))
+done
+wait
+
 summary=()
 failed=0
 for h in "${harnesses[@]}"; do
-  seeds="tests/fuzz/corpus/$h"
   work="$BUILD_DIR/corpus/$h"
   log="$BUILD_DIR/$h.log"
-  mkdir -p "$work" "$BUILD_DIR/crashes/$h"
-  # -close_fd_mask=3: the apps' error lines would flood the log; -timeout: a hang is a finding.
-  set +e
-  "$BUILD_DIR/$h" -max_total_time="$SECONDS_EACH" -timeout=20 -rss_limit_mb=2048 -close_fd_mask=3 \
-    -print_final_stats=1 -artifact_prefix="$BUILD_DIR/crashes/$h/" "$work" "$seeds" >"$log" 2>&1
-  rc=$?
-  set -e
+  rc=$(cat "$BUILD_DIR/$h.rc")
   execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)
   crashes=$(find "$BUILD_DIR/crashes/$h" -type f | wc -l)
-  if [ $rc -ne 0 ]; then
+  if [ "$rc" -ne 0 ]; then
     failed=1
     echo "fuzz: $h FAILED (exit $rc); the end of $log:"
     grep -E "ERROR|runtime error|invariant|SUMMARY|Test unit written|exited" "$log" | head -20 || true
