@@ -12,6 +12,13 @@ target_include_directories(nlh_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(nlh_test_support PUBLIC nlharvest::nlharvest Catch2::Catch2)
 target_compile_options(nlh_test_support PRIVATE ${NLH_WARNINGS})
 
+# Test programs whose cases all run in seconds but whose compile is long (test_laws: 320 s at
+# -O3 for 5 s of cases) compile at -O1 in Release builds: shorter builds, still quick runs.
+# The programs that run long (identification, friction memory, residual surface, the apps)
+# stay at the build type's level.
+set(NLH_QUICK_TESTS test_laws test_hb_friction test_harmonic_balance test_rig test_numerical_failure
+  test_filtered_records test_integrator test_core test_virtual_rig test_paper)
+
 # Every tests/test_*.cpp is one test program; its TEST_CASEs are registered with ctest.
 file(GLOB NLH_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 foreach(source ${NLH_TEST_SOURCES})
@@ -25,6 +32,9 @@ foreach(source ${NLH_TEST_SOURCES})
     target_link_libraries(${name} PRIVATE nlh_test_support)
   endif()
   target_compile_options(${name} PRIVATE ${NLH_WARNINGS})
+  if(name IN_LIST NLH_QUICK_TESTS)
+    target_compile_options(${name} PRIVATE $<$<CONFIG:Release>:-O1>)  # after, so it wins over -O3
+  endif()
   target_compile_definitions(${name} PRIVATE NLH_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                              NLH_BINARY_DIR="${PROJECT_BINARY_DIR}")
   catch_discover_tests(${name} EXTRA_ARGS --warn NoTests
