@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# CI stage: builds the tests AND the apps with AddressSanitizer + UndefinedBehaviorSanitizer
+# CI stage: builds the tests AND the apps (and the benchmarks, never run here: CI compiles
+# them only here) with AddressSanitizer + UndefinedBehaviorSanitizer
 # (clang 14: it builds them faster than GCC) into ${ASAN_BUILD_DIR:-build-asan} and runs
 # the whole ctest suite there, so the tests that start apps as processes (NLH_BIN) exercise
 # sanitized apps too. Any report aborts the offending process and fails the stage.
@@ -9,7 +10,9 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD_DIR=${ASAN_BUILD_DIR:-build-asan}
 JOBS=${JOBS:-$(nproc)}
-# -O1 keeps the build and the run fast enough for CI; -g1 gives file:line in reports.
+# -O0: a program compiles in a third to a quarter of its -O1 time, which more than pays for
+# the slower test run (measured), and no optimisation removes a faulty access before ASan
+# sees it; -g1 gives file:line in reports.
 SAN="-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer"
 start=$(date +%s)
 # clang's sanitizer runtimes; libomp because SUNDIALS' CMake package asks for OpenMP.
@@ -18,9 +21,9 @@ CXX=$(command -v clang++-14 || command -v clang++)
 # With SANITIZE_TARGETS the examples are not built, so their ctest cases are not registered.
 examples=ON; [ -z "${SANITIZE_TARGETS:-}" ] || examples=OFF
 cmake -S . -B "$BUILD_DIR" -G Ninja -DCMAKE_CXX_COMPILER="$CXX" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" \
+  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O0 -g1" \
   -DCMAKE_CXX_FLAGS="$SAN" -DCMAKE_EXE_LINKER_FLAGS="$SAN" \
-  -DNLH_BUILD_BENCH=OFF -DNLH_BUILD_EXAMPLES="$examples" >/dev/null
+  -DNLH_PCH=ON -DNLH_BUILD_EXAMPLES="$examples" >/dev/null
 # SANITIZE_TARGETS limits the build to some programs (CI: the fast tests plus every app,
 # which the bad-input test runs as processes); tests of programs not built are skipped.
 if [ -n "${SANITIZE_TARGETS:-}" ]; then
