@@ -11,6 +11,8 @@
 #               Bouc-Wen hysteresis, in place of Coulomb's                                     < 60 s each
 #   chaotic     a bistable harvester driven across its wells at 5 Hz (60 s at 500 Hz), whose
 #               free run no model follows: identified on shooting windows                      < 60 s
+#   impact      an impact test at 10 kHz (40 001 samples): a 2 ms hammer pulse, then the decay of
+#               a hardening structure whose frequency falls 5 % with its amplitude              < 15 s
 #
 #   identify_timing.sh BUILD_DIR SOURCE_DIR WORK_DIR    -> WORK_DIR/identify.csv (one row per workload)
 #
@@ -96,3 +98,9 @@ done
 "$rig" --out "$work/bistable" --stiffness -987 --k3 9.87e6 --c1 7.85 --excitation stepped-sine --frequencies-hz 5 \
   --amplitudes 0.003 --duration 60 --sample-rate 500 --seed 1 >"$work/bistable.log"
 measure bistable "chaotic bistable record (30 000 samples)" 60 --data "$work/bistable"
+
+# 6. an impact test: 1 kN for 2 ms on 1 kg at 32 Hz, 4 s at 10 kHz; the hardening spring raises
+#    the frequency by 5 % at the first swing's 5 mm
+"$rig" --out "$work/impact" --stiffness 4e4 --k3 2.2e8 --c1 2 --drive force --excitation impulse --amplitude 1000 \
+  --pulse-width-s 0.002 --duration 4 --sample-rate 10000 --seed 4 >"$work/impact.log"
+measure impact "impact test at 10 kHz (40 001 samples)" 15 --data "$work/impact"

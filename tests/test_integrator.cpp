@@ -135,6 +135,31 @@ TEST_CASE("simulate: Dormand-Prince and CVODE agree on a stick-slip record; auto
   WARN("stick-slip record: largest |z_dopri5 - z_cvode| = " << worst << " m");
 }
 
+TEST_CASE("a model whose friction is off starts a force pulse from rest as the model without friction does") {
+  // at rest under exactly no force, with every stick limit 0: no stick band to hold the mass
+  std::vector<double> t, f;
+  for (int i = 0; i <= 4000; ++i) {   // 0.4 s at 10 kHz, a 2 ms pulse at 0.2 s
+    t.push_back(i / 10000.0);
+    const double s = (t.back() - 0.2) / 0.002;
+    f.push_back(s > 0 && s < 1 ? 500.0 * (1 - std::cos(2 * pi * s)) : 0.0);
+  }
+  const SampledForce pulse{SampledSignal(t, f)};
+  const Oscillator off(m1, Forces(LinearViscous{0.5}, CoulombFriction{0.0}), LinearSpring{k1}, pulse);
+  const Oscillator none(m1, LinearViscous{0.5}, LinearSpring{k1}, pulse);
+  IntegrationOptions o;
+  o.rtol = 1e-9;
+  o.z_scale = 0.1;
+  o.v_scale = 1.0;
+  const Trajectory with_law = simulate(off, t, 0.0, 0.0, o), without = simulate(none, t, 0.0, 0.0, o);
+  double peak = 0.0, worst = 0.0;
+  for (std::size_t i = 0; i < t.size(); ++i) {
+    peak = std::max(peak, std::abs(without.z[i]));
+    worst = std::max(worst, std::abs(with_law.z[i] - without.z[i]));
+  }
+  CHECK(peak > 0.1);          // the impulse of 1 N s moves the 1 kg mass at about 1 m/s
+  CHECK(worst < 1e-6 * peak);
+}
+
 TEST_CASE("automatic choice: CVODE BDF for pre-sliding states and for nearly-stuck small-eps tanh") {
   const HarmonicBase base{0.05, 0.7 * wn, 0.0};
   SECTION("a law with live internal states integrates with BDF from the start") {

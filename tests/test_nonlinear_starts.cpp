@@ -115,3 +115,31 @@ TEST_CASE("shooting windows: a chaotic bistable harvester is identified with its
   CHECK(ek3.value == Approx(k3).epsilon(0.01));
   CHECK(id.after.errors.holdout < 1.0);
 }
+
+TEST_CASE("an impact test at 10 kHz: the decay whose frequency falls with its amplitude is found as a cubic stiffness") {
+  // a 2 ms hammer pulse of 1 kN on 1 kg at 32 Hz: the mass swings out to 5 mm, where the hardening
+  // spring raises the frequency by 5 %; 40 001 samples, force noise and all
+  constexpr double k = 4e4, k3 = 2.2e8, c = 2.0;
+  BroadbandPlan p;
+  p.kind = ExcitationKind::impulse;
+  p.drive = Drive::force;
+  p.amplitude = 1000;
+  p.pulse_width_s = 0.002;
+  p.duration_s = 4;
+  p.sample_rate_hz = 10000;
+  const auto records = virtual_broadband(1.0, 1.0, LinearViscous{c}, Forces(LinearSpring{k}, CubicSpring{k3}), p, Noise{}, 4);
+  REQUIRE(records.front().t.size() == 40001);
+  const DataSet d = make_dataset(records);
+  const auto id = identify<DefaultModel<>>(d);   // the memory gate as a user gets it
+  INFO(summary(id, "", ""));
+  CHECK_FALSE(id.start_fit_failed);
+  CHECK_FALSE(surface_shows_memory(id.surface_before));   // a free decay shows no memory: the state fixes the travel
+  CHECK(std::find(id.effects_added.begin(), id.effects_added.end(), "cubic_stiffness") != id.effects_added.end());
+  for (const auto& law : id.effects_added) CHECK(!DefaultModel<>::has_states(std::size_t(DefaultModel<>::law_index(law))));
+  REQUIRE(id.after.parameters.count("cubic_stiffness.k3"));
+  CHECK(id.after.parameters.at("cubic_stiffness.k3").value == Approx(k3).epsilon(0.02));
+  CHECK(id.after.parameters.at("linear_stiffness.k").value == Approx(k).epsilon(0.01));
+  CHECK(id.after.parameters.at("linear_damping.c1").value == Approx(c).epsilon(0.05));
+  CHECK(id.after.parameters.at("M").value == Approx(1.0).epsilon(0.01));
+  CHECK(id.after.errors.holdout < 5.0);
+}

@@ -210,6 +210,36 @@ TEST_CASE("free decay: released at the given displacement, rings at the natural 
   }
 }
 
+TEST_CASE("impulse: hits of falling strength, each a Hann pulse then the free decay it starts") {
+  BroadbandPlan p = plan_of(ExcitationKind::impulse, Drive::force);
+  p.amplitude = 200;
+  p.pulse_width_s = 0.02;   // 6 samples at 300 Hz, short beside the natural period
+  p.records = 3;
+  const Noise noise;
+  const auto records = virtual_broadband(m_true, M_true, damping, spring(), p, noise, 8);
+  REQUIRE(records.size() == 3);
+  const double wn = std::sqrt(k_true / M_true);
+  for (std::size_t i = 0; i < 3; ++i) {
+    INFO("record " << i);
+    const Record r = round_trip(records[i]);
+    const double peak = p.amplitude * double(3 - i) / 3.0;
+    CHECK(std::stod(r.metadata.at("pulse_peak_N")) == Approx(peak));
+    CHECK(*std::max_element(r.excitation.begin(), r.excitation.end()) == Approx(peak).margin(5 * noise.force_N + 0.03 * peak));
+    // at rest before the pulse: z within its noise
+    const auto start = std::size_t(p.pulse_start_s() * p.sample_rate_hz);
+    for (std::size_t k = 0; k < start; ++k) REQUIRE(std::abs(r.z[k]) < 6 * noise.z_m);
+    // the impulse J = A T / 2 gives v = J / M; the first swing reaches J / (M wn), less the viscous
+    // decay over a quarter period and the friction's fs / k
+    const double J = 0.5 * peak * p.pulse_width_s, zeta = c1_true / (2 * std::sqrt(k_true * M_true));
+    const double expected = J / (M_true * wn) * std::exp(-zeta * pi / 2) - fs_true / k_true;
+    const double first_swing = *std::max_element(r.z.begin() + long(start), r.z.begin() + long(start + 60));
+    CHECK(first_swing == Approx(expected).epsilon(0.03));
+  }
+  p.pulse_width_s = 0.01;   // 3 samples: the records could not show it
+  CHECK_THROWS_WITH(virtual_broadband(m_true, M_true, damping, spring(), p, noise, 8),
+                    Catch::Contains("fewer than 4 sample intervals"));
+}
+
 TEST_CASE("closed loop: the force channel is the controller law on the motion, and make_dataset closes the loop") {
   BroadbandPlan p = plan_of(ExcitationKind::closed_loop);
   p.f_max_hz = 5;

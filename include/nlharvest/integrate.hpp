@@ -591,6 +591,10 @@ class TimeIntegrator {
     return phase_at_rest(t, y);
   }
   FrictionPhase phase_at_rest(double t, const State& y) const {
+    // No friction to hold the mass (every limit 0, as in a model whose friction laws are off):
+    // it is free. Held instead, at rest under no force before a drive starts, no root could see
+    // the force leave a stick band of zero width.
+    if (problem_.osc->stick_limit(+1) <= 0 && problem_.osc->stick_limit(-1) <= 0) return FrictionPhase::smooth;
     const double net = problem_.osc->force_at_rest(t, y[Z_], y.data() + LAW_STATES);
     if (net > problem_.osc->stick_limit(+1)) return FrictionPhase::slip_positive;
     if (net < -problem_.osc->stick_limit(-1)) return FrictionPhase::slip_negative;

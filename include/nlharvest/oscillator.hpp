@@ -157,7 +157,7 @@ class Oscillator {
         if constexpr (Derivatives) fz = law.dforce_dz(z, v, ls), fv = law.dforce_dv(z, v, ls);
       } else if constexpr (is_set_valued_v<L>) {
         if (phase == FrictionPhase::stuck) return;
-        if (phase == FrictionPhase::smooth) {
+        if (phase == FrictionPhase::smooth && eps > 0) {
           if constexpr (Derivatives) {
             const RegularisedSample r = regularised_sample(law, z, v, eps);
             f = r.force, fz = r.dz, fv = r.dv;
@@ -165,7 +165,10 @@ class Oscillator {
             f = regularised_force(law, z, v, eps);
           }
         } else {
-          const int d = phase == FrictionPhase::slip_positive ? +1 : -1;
+          // smooth under exact friction: no stick limit to hold the mass, the law slides with v
+          const int d = phase == FrictionPhase::slip_positive ? +1
+                        : phase == FrictionPhase::slip_negative ? -1
+                                                                : (v < 0 ? -1 : +1);
           f = law.slip_force(z, v, d);
           if constexpr (Derivatives) fz = law.dslip_dz(z, v, d), fv = law.dslip_dv(z, v, d);
         }

@@ -1,6 +1,6 @@
 // nlh-virtual-rig: writes records from any model, with sensor noise on every
 // channel: stepped sine (one CSV per frequency and amplitude) or N realisations
-// of a multisine, band-limited noise, chirp, growing noise, free decay or
+// of a multisine, band-limited noise, chirp, growing noise, free decay, impulse or
 // closed-loop (position-controlled) excitation. The model holds every law of
 // the list (forces/all.hpp): the short flags and --law set their parameters.
 #pragma once
@@ -43,7 +43,7 @@ inline std::pair<double, double> parse_pair(const std::string& flag, const std::
 /// Flags of the excitation: which apply depends on --excitation.
 struct ExcitationFlags {
   std::string kind = "stepped-sine", drive = "base", frequencies = "1", amplitudes = "0.01", band;
-  double amplitude = 0.0, kp = 0.0, kd = 0.0;
+  double amplitude = 0.0, kp = 0.0, kd = 0.0, pulse_width = 0.0;
   std::size_t records = 1;
   double duration = 30.0, rate = 1000.0, ramp = 2.0, distortion = 0.01;
 };
@@ -66,9 +66,14 @@ inline void check_flags_for_kind(const CLI::App& app, nlh::ExcitationKind kind) 
   }
   for (const char* f : {"--frequencies-hz", "--amplitudes", "--distortion"})
     refuse_if_given(f, "only stepped sine takes it; broadband kinds take --band-hz, --amplitude and --records");
+  if (kind != K::impulse) refuse_if_given("--pulse-width-s", "only an impulse has a pulse");
   if (kind == K::free_decay) {
     refuse_if_given("--band-hz", "a free decay has no drive");
     require_given("--amplitude", "release displacement [m]");
+  } else if (kind == K::impulse) {
+    refuse_if_given("--band-hz", "the pulse width sets an impulse's band");
+    require_given("--amplitude", "peak of the first pulse: base displacement [m] or force [N]");
+    require_given("--pulse-width-s", "duration of the pulse [s]");
   } else {
     require_given("--band-hz", "FMIN,FMAX [Hz]");
     require_given("--amplitude", kind == K::closed_loop ? "rms of the reference z_ref [m]"
@@ -106,7 +111,9 @@ inline nlh::BroadbandPlan broadband_plan(const ExcitationFlags& f, nlh::Excitati
   // the flag named in the error, not the plan field
   if (kind == nlh::ExcitationKind::closed_loop) nlh::require_positive("--kp", f.kp), nlh::require_positive("--kd", f.kd);
   if (kind != nlh::ExcitationKind::free_decay) nlh::require_positive("--amplitude", f.amplitude);
+  if (kind == nlh::ExcitationKind::impulse) nlh::require_positive("--pulse-width-s", f.pulse_width);
   plan.amplitude = f.amplitude;
+  plan.pulse_width_s = f.pulse_width;
   plan.records = f.records;
   set_record_timing(plan, f);
   plan.kp_N_m = f.kp, plan.kd_N_s_m = f.kd;
@@ -126,9 +133,10 @@ inline nlh::SteppedSinePlan stepped_sine_plan(const ExcitationFlags& f) {
 inline void add_excitation_flags(CLI::App& app, ExcitationFlags& f) {
   app.add_option("--excitation", f.kind,
                  "stepped-sine (default), multisine (random phase, flat), random (band-limited Gaussian), chirp "
-                 "(linear sweep), growing-noise, free-decay or closed-loop (position controller)")
+                 "(linear sweep), growing-noise, free-decay, impulse (a Hann pulse, then the free decay) or closed-loop "
+                 "(position controller)")
       ->check(CLI::IsMember({"stepped-sine", "multisine", "random", "chirp", "growing-noise", "free-decay",
-                             "closed-loop"}));
+                             "impulse", "closed-loop"}));
   app.add_option("--drive", f.drive, "base (shaker, amplitudes in m) or force (amplitudes in N); closed-loop: force")
       ->check(CLI::IsMember({"base", "force"}));
   app.add_option("--frequencies-hz", f.frequencies, "stepped sine: list F1,F2,... or MIN:MAX:COUNT [Hz]");
@@ -137,7 +145,11 @@ inline void add_excitation_flags(CLI::App& app, ExcitationFlags& f) {
   app.add_option("--band-hz", f.band, "FMIN,FMAX [Hz]: band of the multisine / noise, chirp sweep, closed-loop reference");
   app.add_option("--amplitude", f.amplitude,
                  "rms base displacement [m] or force [N]; closed-loop: rms of z_ref [m]; chirp: peak; growing-noise: "
-                 "final rms; free-decay: release displacement [m]");
+                 "final rms; free-decay: release displacement [m]; impulse: peak of the first record's pulse (record i of "
+                 "N: (N - i) / N of it)");
+  app.add_option("--pulse-width-s", f.pulse_width,
+                 "impulse: duration T of the Hann pulse [s]; its spectrum falls to half at 1/T, and the pulse starts "
+                 "after a twentieth of the record");
   app.add_option("--records", f.records, "independent realisations (not stepped sine) [count]")
       ->check(CLI::Range(std::size_t(1), std::size_t(1000)));
   app.add_option("--kp", f.kp, "closed-loop controller F = Kp (z_ref - z) - Kd z': Kp [N/m]");

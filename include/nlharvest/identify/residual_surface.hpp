@@ -74,7 +74,7 @@ struct ResidualSurfaceOptions {
   double dominant_share = 0.5;     // a part holding this share of the surface energy dominates
   double propose_share = 0.3;      // a law explaining this share of the surface is proposed
   double concentration = 2.0;      // a location holding this multiple of its sample share is named
-  double memory_share = 0.03;      // travel since the last reversal explaining this share of the scatter, with
+  double memory_share = 0.025;     // travel since the last reversal explaining this share of the scatter, with
                                    // the sign of passive hysteresis (twice what chance gives, and
                                    // memory_over_lag times what it explains with the opposite sign): memory
   // A softening spring's stepped-sine residual leans to the hysteresis sign a little, a Bouc-Wen
@@ -145,7 +145,7 @@ struct ResidualSurface {
                                     // the travel since the last reversal, whatever its sign
   double hysteresis_share = 0;      // ... by cells where the residual grows with the travel (passive hysteresis)
   double lag_share = 0;             // ... by cells where it falls with the travel (a lag: filter, delay)
-  double history_chance = 0;        // what a share is by chance (cells / samples)
+  double history_chance = 0;        // what a share is by chance (one more regressor on the independent residuals)
   ResidualSurfaceOptions options;
 };
 
@@ -449,45 +449,133 @@ inline void locate(const SurfaceSamples& s, ResidualSurface& out) {
   out.residual_rms_N = n > 0 ? std::sqrt(E / n) : 0.0;
 }
 
+/// The independent residuals in each cell: the samples of one pass through a cell share the noise
+/// of the filtered signals over the filter's correlation length (half a period of the cutoff), so
+/// a pass of n samples counts min(n, 1 + n / length). Counting every sample would make chance
+/// look small where the travel, constant through a pass and different in the next, meets the
+/// noise, also constant through a pass: on a record sampled far above its cutoff.
+inline std::vector<double> independent_samples(const SurfaceSamples& s, const std::vector<char>& skip, std::size_t cells) {
+  std::vector<double> n(cells, 0.0);
+  const auto& q = s.data->samples;
+  std::size_t run = 0;
+  for (std::size_t i = 0; i < q.size(); ++i) {
+    if (s.cell[i] < 0 || skip[i]) continue;
+    ++run;
+    const bool next_continues = i + 1 < q.size() && s.cell[i + 1] == s.cell[i] && !skip[i + 1] &&
+                                q[i + 1].record == q[i].record && q[i + 1].index == q[i].index + 1;
+    if (next_continues) continue;
+    const PreparedRecord& p = s.d->prepared.at(q[i].record);
+    const double length = p.cutoff_hz > 0 ? std::max(1.0, 0.5 * p.fs / p.cutoff_hz) : 1.0;
+    n[std::size_t(s.cell[i])] += std::min(double(run), 1.0 + double(run) / length);
+    run = 0;
+  }
+  return n;
+}
+
+/// Samples in free motion: the record's filtered drive within four times its filtered noise over
+/// four correlation lengths of the filter either side (a free decay, the decay after an impulse; a
+/// driven record's drive crosses zero too briefly to count). A closed loop's controller always drives.
+inline std::vector<char> free_motion(const SurfaceSamples& s) {
+  std::vector<char> out(s.data->samples.size(), 0);
+  std::map<std::size_t, std::vector<char>> per_record;
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    const std::size_t record = s.data->samples[i].record;
+    auto it = per_record.find(record);
+    if (it == per_record.end()) {
+      const PreparedRecord& p = s.d->prepared.at(record);
+      const RecordDrive::Kind kind = s.d->drive_of.at(record).kind;
+      std::vector<char> free(p.excitation.size(), kind == RecordDrive::none);
+      if (kind == RecordDrive::base_acceleration || kind == RecordDrive::force) {
+        const double length = p.cutoff_hz > 0 ? std::max(1.0, 0.5 * p.fs / p.cutoff_hz) : 1.0;
+        const double level = 4 * p.noise_excitation * std::sqrt(std::min(1.0, 2 * p.cutoff_hz / p.fs));
+        const long half = long(std::ceil(4 * length)), n = long(p.excitation.size());
+        long last_loud = -2 * half - 1;   // latest sample above the level, scanning forward
+        std::vector<long> next_loud(std::size_t(n), 2 * n + 2 * half);
+        for (long k = n - 1, next = 2 * n + 2 * half; k >= 0; --k) {
+          if (std::abs(p.excitation[std::size_t(k)]) > level) next = k;
+          next_loud[std::size_t(k)] = next;
+        }
+        for (long k = 0; k < n; ++k) {
+          if (std::abs(p.excitation[std::size_t(k)]) > level) last_loud = k;
+          free[std::size_t(k)] = k - last_loud > half && next_loud[std::size_t(k)] - k > half;
+        }
+      }
+      it = per_record.emplace(record, std::move(free)).first;
+    }
+    out[i] = it->second.at(s.data->samples[i].index);
+  }
+  return out;
+}
+
 /// Scatter inside the cells: the share of the residual that is a function of (z, z'), and the
 /// share of what scatters that the travel since the last velocity reversal explains beyond the
-/// surface's own slope across the cell and a mass error (memory: the same (z, z') reached from
-/// another reversal).
-inline void memory(const SurfaceSamples& s, ResidualSurface& out) {
-  using Mat6 = Eigen::Matrix<double, 6, 6>;   // moments of [1, u, w, z'', travel, e] per cell
-  std::vector<Mat6> moments(out.cells.size(), Mat6::Zero());
+/// surface's own slope across the cell, a mass error and `shape`, the force of the missing
+/// memoryless law the candidates found (empty: none), whose curvature inside a cell the travel
+/// would otherwise take. Samples in free motion are left out of that share: there the state
+/// alone fixes what comes before it, the travel with it, so the travel is a function of (z, z')
+/// and any residual that curves inside a cell would read as memory.
+inline void memory(const SurfaceSamples& s, const std::vector<double>& shape, ResidualSurface& out) {
+  constexpr int N = 7, TRAVEL = 5, E = 6;   // [1, u, w, z'', shape, travel, e]
+  using Mat = Eigen::Matrix<double, N, N>;
+  std::vector<Mat> moments(out.cells.size(), Mat::Zero());
+  const std::vector<char> free = free_motion(s);
+  const std::vector<double> independent = independent_samples(s, free, out.cells.size());
   for (std::size_t i = 0; i < s.e.size(); ++i) {
-    if (s.cell[i] < 0 || !std::isfinite(out.cells[std::size_t(s.cell[i])].F_N)) continue;
-    Eigen::Matrix<double, 6, 1> x;
-    x << 1.0, s.u[i], s.w[i], s.data->samples[i].a, s.travel[i], s.e[i];
+    if (s.cell[i] < 0 || free[i] || !std::isfinite(out.cells[std::size_t(s.cell[i])].F_N)) continue;
+    Eigen::Matrix<double, N, 1> x;
+    x << 1.0, s.u[i], s.w[i], s.data->samples[i].a, shape.empty() ? 0.0 : shape[i], s.travel[i], s.e[i];
     moments[std::size_t(s.cell[i])] += x * x.transpose();
   }
   // e regressed on the first k regressors, in one cell: the residual sum of squares and the coefficients
-  const auto fit = [](const Mat6& m, int k, Eigen::VectorXd* x = nullptr) {
+  const auto fit = [](const Mat& m, int k, Eigen::VectorXd* x = nullptr) {
     const Eigen::MatrixXd A = m.topLeftCorner(k, k);
-    const Eigen::VectorXd b = m.block(0, 5, k, 1);
+    const Eigen::VectorXd b = m.block(0, E, k, 1);
     const Eigen::VectorXd c = A.completeOrthogonalDecomposition().solve(b);
     if (x) *x = c;
-    return std::max(0.0, m(5, 5) - b.dot(c));
+    return std::max(0.0, m(E, E) - b.dot(c));
   };
-  double all = 0, scatter = 0, known = 0, rising = 0, falling = 0, samples = 0;
-  for (const Mat6& m : moments) {
-    if (m(0, 0) < 6) continue;
-    all += m(5, 5);
+  double all = 0, scatter = 0, known = 0, rising = 0, falling = 0, chance = 0;
+  for (std::size_t c = 0; c < moments.size(); ++c) {
+    const Mat& m = moments[c];
+    if (m(0, 0) < 2 * N) continue;
+    all += m(E, E);
     scatter += fit(m, 1);
-    const double before = fit(m, 4);
+    const double before = fit(m, TRAVEL);
     Eigen::VectorXd x;
-    const double explained = std::max(0.0, before - fit(m, 5, &x));
+    const double explained = std::max(0.0, before - fit(m, TRAVEL + 1, &x));
     known += before;
-    (x[4] > 0 ? rising : falling) += explained;
-    samples += m(0, 0);
+    (x[TRAVEL] > 0 ? rising : falling) += explained;
+    // one more regressor on n independent residuals explains 1 / (n - regressors) of them by chance
+    chance += before / std::max(1.0, independent[c] - TRAVEL);
   }
   const auto share = [&](double part) { return known > 0 ? std::clamp(part / known, 0.0, 1.0) : 0.0; };
   out.function_share = all > 0 ? std::clamp(1.0 - scatter / all, 0.0, 1.0) : 0.0;
   out.history_share = share(rising + falling);
   out.hysteresis_share = share(rising);
   out.lag_share = share(falling);
-  out.history_chance = samples > 0 ? double(out.cells_filled) / samples : 0.0;
+  out.history_chance = share(chance);
+}
+
+/// The force at every sample of the memoryless candidate that explains most of the surface, at the
+/// amplitudes and shape it was fitted with there; empty when no memoryless law is a candidate.
+template <class Model>
+std::vector<double> best_memoryless_force(Model model, const SurfaceSamples& s, const ResidualSurface& out) {
+  for (const SurfaceCandidate& c : out.candidates) {
+    const int law = Model::law_index(c.law);
+    if (law < 0 || Model::has_states(std::size_t(law)) || !(c.share > 0)) continue;
+    model.set_active(std::size_t(law), true);
+    for (const auto& p : model.parameters())
+      if (p.law == law && !p.shape) model.set_value(p.name, 0.0);
+    for (const auto& [name, value] : c.parameters) model.set_value(name, value);
+    Model zero = model;
+    for (const auto& p : model.parameters())
+      if (p.law == law && !p.shape) zero.set_value(p.name, 0.0);
+    const Model& fitted = model;
+    return s.law_values([&](double z, double v) {
+      return fitted.law_force(std::size_t(law), z, v) - zero.law_force(std::size_t(law), z, v);
+    });
+  }
+  return {};
 }
 
 /// Share of what the model's own laws leave of the surface that a candidate explains, its amplitudes
@@ -652,8 +740,8 @@ ResidualSurface residual_surface(const Model& model, const DataSet& d, const Equ
   const auto own = detail::own_columns(model, data, s, out);
   detail::surface_energy(out);
   detail::locate(s, out);
-  detail::memory(s, out);
   detail::project_candidates(model, data, s, own, out);
+  detail::memory(s, detail::best_memoryless_force(model, s, out), out);
   out.growth = detail::fit_growth(s, out, out.largest, own);
   return out;
 }

@@ -8,8 +8,9 @@
 //
 // Excitation kinds: stepped sine (one record per frequency and amplitude, with
 // exciter distortion), random-phase multisine, band-limited Gaussian noise,
-// linear chirp, Gaussian noise of growing amplitude, free decay, and closed
-// loop (a position controller F = Kp (z_ref - z) - Kd z' tracking a multisine
+// linear chirp, Gaussian noise of growing amplitude, free decay, impulse (a
+// Hann pulse of force or base displacement, as a hammer or a bump, then the free
+// decay), and closed loop (a position controller F = Kp (z_ref - z) - Kd z' tracking a multisine
 // reference; the record holds z, the controller force and z_ref).
 #pragma once
 #include <cmath>
@@ -44,7 +45,7 @@ struct NoiseSource {
   double operator()() { return gauss(engine); }
 };
 
-enum class ExcitationKind { stepped_sine, multisine, random, chirp, growing_noise, free_decay, closed_loop };
+enum class ExcitationKind { stepped_sine, multisine, random, chirp, growing_noise, free_decay, impulse, closed_loop };
 
 inline const char* to_string(ExcitationKind k) {
   switch (k) {
@@ -54,6 +55,7 @@ inline const char* to_string(ExcitationKind k) {
     case ExcitationKind::chirp: return "chirp";
     case ExcitationKind::growing_noise: return "growing-noise";
     case ExcitationKind::free_decay: return "free-decay";
+    case ExcitationKind::impulse: return "impulse";
     case ExcitationKind::closed_loop: return "closed-loop";
   }
   return "?";
@@ -63,11 +65,11 @@ inline const char* to_string(ExcitationKind k) {
 inline ExcitationKind excitation_kind(const std::string& name) {
   for (ExcitationKind k : {ExcitationKind::stepped_sine, ExcitationKind::multisine, ExcitationKind::random,
                            ExcitationKind::chirp, ExcitationKind::growing_noise, ExcitationKind::free_decay,
-                           ExcitationKind::closed_loop})
+                           ExcitationKind::impulse, ExcitationKind::closed_loop})
     if (name == to_string(k)) return k;
   throw InvalidParameter("excitation '" + name +
-                         "' is unknown (expected stepped-sine, multisine, random, chirp, growing-noise, free-decay "
-                         "or closed-loop)");
+                         "' is unknown (expected stepped-sine, multisine, random, chirp, growing-noise, free-decay, "
+                         "impulse or closed-loop)");
 }
 
 // ---- analytic excitation signals: value and first two time derivatives ----
@@ -104,6 +106,21 @@ struct LinearChirp {
   }
 };
 
+/// A Hann pulse s(t) = A sin^2(pi (t - t0) / T) on [t0, t0 + T], 0 elsewhere: smooth in value
+/// and slope, its spectrum half its zero-frequency value at 1 / T and small beyond 2 / T.
+struct HannPulse {
+  double A = 0.0, t0 = 0.0, T = 1.0;
+  double derivative(double t, int order) const {
+    if (t <= t0 || t >= t0 + T) return 0.0;
+    const double x = 2 * pi * (t - t0) / T, w = 2 * pi / T;
+    switch (order) {
+      case 0: return 0.5 * A * (1 - std::cos(x));
+      case 1: return 0.5 * A * w * std::sin(x);
+      default: return 0.5 * A * w * w * std::cos(x);
+    }
+  }
+};
+
 /// Amplitude envelope: a half-cosine fade-in over ramp_s, times t / grow_s when grow_s > 0
 /// (noise of growing amplitude). Returns e, e', e''.
 struct Envelope {
@@ -125,15 +142,21 @@ struct Envelope {
   }
 };
 
-/// The exciter's true signal: a sine sum or a chirp, times an envelope. Base
+/// The exciter's true signal: a sine sum, a chirp or a pulse, times an envelope. Base
 /// displacement y [m], force F [N] or reference position z_ref [m].
 struct ExcitationSignal {
-  enum Shape { sines, chirp } shape = sines;
+  enum Shape { sines, chirp, pulse } shape = sines;
   SineSum sine_sum;
   LinearChirp sweep;
+  HannPulse hann;
   Envelope envelope;
   double carrier(double t, int order) const {
-    return shape == chirp ? sweep.derivative(t, order) : sine_sum.derivative(t, order);
+    switch (shape) {
+      case chirp: return sweep.derivative(t, order);
+      case pulse: return hann.derivative(t, order);
+      case sines: break;
+    }
+    return sine_sum.derivative(t, order);
   }
   double value(double t) const {
     double e, e1, e2;
@@ -204,8 +227,10 @@ struct BroadbandPlan {
   Drive drive = Drive::base_acceleration;   // closed loop is always force-driven (the controller force)
   double f_min_hz = 1.0, f_max_hz = 10.0;   // band; chirp: sweep from f_min to f_max
   // rms of the base displacement [m] / force [N] / reference z_ref [m] (closed loop);
-  // chirp: peak; growing noise: rms at the end; free decay: release displacement [m]
+  // chirp: peak; growing noise: rms at the end; free decay: release displacement [m];
+  // impulse: peak of the first record's pulse (record i of n: (n - i) / n of it)
   double amplitude = 1e-3;
+  double pulse_width_s = 0.0;               // impulse: duration T of the Hann pulse
   std::size_t records = 1;
   double duration_s = 10.0;
   double sample_rate_hz = 1000.0;
@@ -213,11 +238,11 @@ struct BroadbandPlan {
   double kp_N_m = 0.0, kd_N_s_m = 0.0;      // closed loop: F = Kp (z_ref - z) - Kd z'
   static constexpr std::size_t max_lines = 20000;
 
-  bool has_band() const { return kind != ExcitationKind::free_decay; }
+  bool has_band() const { return kind != ExcitationKind::free_decay && kind != ExcitationKind::impulse; }
   bool uses_lines() const { return has_band() && kind != ExcitationKind::chirp; }
-  double ramp() const {
-    return kind == ExcitationKind::growing_noise || kind == ExcitationKind::free_decay ? 0.0 : ramp_s;
-  }
+  double ramp() const { return has_band() && kind != ExcitationKind::growing_noise ? ramp_s : 0.0; }
+  /// Impulse: the pulse starts after a twentieth of the record (a pre-trigger, as an impact test keeps).
+  double pulse_start_s() const { return 0.05 * duration_s; }
   /// Period of the line signals: what follows the fade-in is exactly one period, so
   /// its DFT shows each line in one bin.
   double period_s() const { return duration_s - ramp(); }
@@ -247,6 +272,14 @@ inline void BroadbandPlan::validate() const {
   if (records < 1 || records > 1000) throw InvalidParameter(what + "records must be 1 to 1000, got " + std::to_string(records));
   if (kind == ExcitationKind::free_decay) {
     if (amplitude == 0.0) throw InvalidParameter(what + "release displacement (amplitude) must not be 0");
+  } else if (kind == ExcitationKind::impulse) {
+    if (amplitude == 0.0) throw InvalidParameter(what + "pulse peak (amplitude) must not be 0");
+    require_positive("pulse_width_s", pulse_width_s);
+    if (!(pulse_width_s * sample_rate_hz >= 4))
+      throw InvalidParameter(what + "pulse_width_s " + std::to_string(pulse_width_s) +
+                             " spans fewer than 4 sample intervals; the records could not show the pulse");
+    if (!(pulse_start_s() + pulse_width_s < duration_s))
+      throw InvalidParameter(what + "pulse_width_s " + std::to_string(pulse_width_s) + " does not fit in the record");
   } else {
     require_positive("amplitude", amplitude);
     require_positive("band f_min_hz", f_min_hz);
@@ -283,6 +316,11 @@ inline ExcitationSignal broadband_signal(const BroadbandPlan& plan, std::mt19937
   s.envelope.ramp_s = plan.ramp();
   if (plan.kind == ExcitationKind::growing_noise) s.envelope.grow_s = plan.duration_s;
   if (plan.kind == ExcitationKind::free_decay) return s;   // no drive: an empty sine sum
+  if (plan.kind == ExcitationKind::impulse) {
+    s.shape = ExcitationSignal::pulse;
+    s.hann = {plan.amplitude, plan.pulse_start_s(), plan.pulse_width_s};
+    return s;
+  }
   std::uniform_real_distribution<double> uniform(0.0, 2 * pi);
   if (plan.kind == ExcitationKind::chirp) {
     s.shape = ExcitationSignal::chirp;
@@ -436,11 +474,59 @@ std::vector<Record> virtual_stepped_sine(double m, double M, const Damping& damp
   return records;
 }
 
-/// `plan.records` independent realisations of a broadband (or free-decay, or closed-loop)
+namespace detail {
+/// Integrator tolerances for a broadband plan, from the motion it is expected to cause; an
+/// impulse also bounds the step, so that no step from rest passes over the pulse.
+template <class Stiffness>
+IntegrationOptions broadband_tolerances(const BroadbandPlan& plan, double m, double M, const Stiffness& stiffness) {
+  const bool force = plan.drive == Drive::force;
+  const bool impulse = plan.kind == ExcitationKind::impulse;
+  // free decay, impulse: the linearised natural frequency at the release amplitude or at rest
+  // (1 Hz without a spring)
+  const double k_eq = describing(stiffness, impulse ? 1e-9 : std::abs(plan.amplitude), 1.0).stiffness;
+  const double w_n = k_eq > 0 ? std::sqrt(k_eq / M) : 2 * pi;
+  const double w_top = plan.has_band() ? 2 * pi * plan.f_max_hz : w_n;
+  double z_scale = std::abs(plan.amplitude);   // base-like: the base or reference motion, or the release
+  if (impulse && force) z_scale = 0.5 * std::abs(plan.amplitude) * plan.pulse_width_s / (M * w_n);   // J / (M w_n)
+  else if (force && plan.kind != ExcitationKind::closed_loop && plan.kind != ExcitationKind::free_decay)
+    z_scale = plan.amplitude / (M * w_top * w_top);
+  IntegrationOptions o = virtual_rig_tolerances(z_scale, w_top, m);
+  if (impulse) o.max_step = plan.pulse_width_s / 8;
+  return o;
+}
+
+/// The metadata of realisation `i` of a broadband plan; `level` is what it was driven at (its
+/// release displacement, its pulse peak, or the plan's amplitude).
+inline void describe_excitation(Record& r, const BroadbandPlan& plan, std::size_t i, unsigned seed, double level) {
+  const bool force = plan.drive == Drive::force;
+  r.metadata["sample_rate_hz"] = metadata_value(plan.sample_rate_hz);
+  r.metadata["excitation"] = to_string(plan.kind);
+  r.metadata["seed"] = std::to_string(seed);
+  r.metadata["realisation"] = std::to_string(i);
+  if (plan.has_band()) {
+    r.metadata["band_min_hz"] = metadata_value(plan.f_min_hz);
+    r.metadata["band_max_hz"] = metadata_value(plan.f_max_hz);
+  }
+  if (plan.kind == ExcitationKind::impulse) {
+    r.metadata["pulse_start_s"] = metadata_value(plan.pulse_start_s());
+    r.metadata["pulse_width_s"] = metadata_value(plan.pulse_width_s);
+  }
+  const char* unit = plan.kind == ExcitationKind::closed_loop || !force ? "m" : "N";
+  const char* measure = plan.kind == ExcitationKind::chirp           ? "amplitude_peak_"
+                        : plan.kind == ExcitationKind::growing_noise ? "amplitude_final_rms_"
+                        : plan.kind == ExcitationKind::free_decay    ? "release_displacement_"
+                        : plan.kind == ExcitationKind::impulse       ? "pulse_peak_"
+                                                                     : "amplitude_rms_";
+  r.metadata[std::string(measure) + unit] = metadata_value(level);
+}
+}  // namespace detail
+
+/// `plan.records` independent realisations of a broadband (or free-decay, impulse or closed-loop)
 /// excitation, named KIND_INDEX (e.g. multisine_0). Realisation i draws its excitation from its own
 /// generator (seed, i), so it does not depend on the noise levels; the sensor noise
 /// comes from one generator seeded by `seed`. Free decay: released from rest at
-/// +amplitude (even i) or -amplitude (odd i), no drive. `truth`, if given, receives
+/// +amplitude (even i) or -amplitude (odd i), no drive. Impulse: hits of falling strength, the
+/// pulse of record i of n peaking at (n - i) / n of the amplitude. `truth`, if given, receives
 /// the noise-free motion of every record.
 template <class Damping, class Stiffness>
 std::vector<Record> virtual_broadband(double m, double M, const Damping& damping, const Stiffness& stiffness,
@@ -450,13 +536,7 @@ std::vector<Record> virtual_broadband(double m, double M, const Damping& damping
   noise.validate();
   NoiseSource draw(seed);
   const std::vector<double> times = sample_times(plan.duration_s, plan.sample_rate_hz);
-  const bool force = plan.drive == Drive::force;
-  // free decay: the linearised natural frequency at the release amplitude (1 Hz without a spring)
-  const double k_eq = describing(stiffness, std::abs(plan.amplitude), 1.0).stiffness;
-  const double w_top = plan.has_band() ? 2 * pi * plan.f_max_hz : (k_eq > 0 ? std::sqrt(k_eq / M) : 2 * pi);
-  const bool base_like = plan.kind == ExcitationKind::closed_loop || plan.kind == ExcitationKind::free_decay || !force;
-  const double z_scale = base_like ? std::abs(plan.amplitude) : plan.amplitude / (M * w_top * w_top);
-  const IntegrationOptions options = detail::virtual_rig_tolerances(z_scale, w_top, m);
+  const IntegrationOptions options = detail::broadband_tolerances(plan, m, M, stiffness);
   std::vector<Record> records;
   if (truth) truth->clear();
   for (std::size_t i = 0; i < plan.records; ++i) {
@@ -464,7 +544,7 @@ std::vector<Record> virtual_broadband(double m, double M, const Damping& damping
     std::mt19937_64 signal_rng(seq);
     VirtualExcitation e;
     e.kind = plan.kind == ExcitationKind::closed_loop ? VirtualExcitation::closed_loop
-             : force                                  ? VirtualExcitation::force
+             : plan.drive == Drive::force             ? VirtualExcitation::force
                                                       : VirtualExcitation::base;
     e.signal = detail::broadband_signal(plan, signal_rng);
     if (e.kind == VirtualExcitation::closed_loop) {   // F = Kp (z_ref - z) - Kd z' = gain (kv (kp (z_ref - z) - z'))
@@ -472,6 +552,7 @@ std::vector<Record> virtual_broadband(double m, double M, const Damping& damping
       e.kv = plan.kd_N_s_m;
       e.kp = plan.kp_N_m / plan.kd_N_s_m;
     }
+    if (plan.kind == ExcitationKind::impulse) e.signal.hann.A = plan.amplitude * double(plan.records - i) / double(plan.records);
     const double z0 = plan.kind == ExcitationKind::free_decay ? (i % 2 ? -plan.amplitude : plan.amplitude) : 0.0;
     Trajectory tr;
     Record r = measure_virtual_record(m, M, damping, stiffness, e, times, z0, options, noise, draw, &tr);
@@ -480,20 +561,10 @@ std::vector<Record> virtual_broadband(double m, double M, const Damping& damping
     r.name = name;
     r.path = r.name + ".csv";
     r.sample_rate_hz = plan.sample_rate_hz;
-    r.metadata["sample_rate_hz"] = detail::metadata_value(plan.sample_rate_hz);
-    r.metadata["excitation"] = to_string(plan.kind);
-    r.metadata["seed"] = std::to_string(seed);
-    r.metadata["realisation"] = std::to_string(i);
-    if (plan.has_band()) {
-      r.metadata["band_min_hz"] = detail::metadata_value(plan.f_min_hz);
-      r.metadata["band_max_hz"] = detail::metadata_value(plan.f_max_hz);
-    }
-    const char* unit = plan.kind == ExcitationKind::closed_loop || !force ? "m" : "N";
-    const char* measure = plan.kind == ExcitationKind::chirp           ? "amplitude_peak_"
-                          : plan.kind == ExcitationKind::growing_noise ? "amplitude_final_rms_"
-                          : plan.kind == ExcitationKind::free_decay    ? "release_displacement_"
-                                                                       : "amplitude_rms_";
-    r.metadata[std::string(measure) + unit] = detail::metadata_value(plan.kind == ExcitationKind::free_decay ? z0 : plan.amplitude);
+    const double level = plan.kind == ExcitationKind::free_decay ? z0
+                         : plan.kind == ExcitationKind::impulse  ? e.signal.hann.A
+                                                                 : plan.amplitude;
+    detail::describe_excitation(r, plan, i, seed, level);
     if (e.kind == VirtualExcitation::closed_loop) {
       r.metadata["controller_law"] = "F = controller_gain (controller_kv (controller_kp (z_ref - z) - z'))";
       r.metadata["controller_kp"] = detail::metadata_value(e.kp);
