@@ -63,11 +63,10 @@ TEST_CASE("nonlinear starts: the equation error proposes the cubic stiffness of 
 
 TEST_CASE("nonlinear starts: the loop identifies a strongly hardening free decay that no linear start explains") {
   const DataSet d = hardening_decays(8.0, 5);
-  IdentifyOptions o;
-  o.memory_laws = IdentifyOptions::MemoryLaws::never;
-  const auto id = identify<DefaultModel<>>(d, o);
+  const auto id = identify<DefaultModel<>>(d);
   INFO(summary(id, "", ""));
   CHECK_FALSE(id.start_fit_failed);
+  CHECK_FALSE(surface_shows_memory(id.surface_before));   // undriven: the state fixes the travel
   // every linear start fails; a nonlinear one is chosen
   bool linear_failed = true, nonlinear_chosen = false;
   for (const auto& s : id.starts) {
